@@ -1,0 +1,30 @@
+"""fldisc: feedback-linearizable discretizations of nonlinear control systems.
+
+The package behind the book on Jindal, Nicolau, Martín de Diego & Banavar, "Constructing Dynamic
+Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket convention:
+[a, b] = Db·a − Da·b, ad_f g = [f, g].
+"""
+
+from . import errors, examples
+from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
+from .linearization import (FeedbackLaw, Linearization, brunovsky, linearize_by_outputs,
+                            relative_degree, static_fl_test)
+from .maps import (AffineMap, DiscretizationMap, LiftedMap, backward_euler_map, forward_euler_map,
+                   is_discretization_map, is_symmetric, lift_map, midpoint_map, theta_map)
+from .schemes import (DiscreteSystem, FLScheme, euler_discretization, fl_discretization,
+                      induced_scheme, linear_form)
+from .systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
+from .verdict import Verdict
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ControlAffineSystem", "DynamicCompensator", "ExtendedSystem", "extend",
+    "Distribution", "ad", "jacobian", "lie_bracket", "lie_derivative",
+    "FeedbackLaw", "Linearization", "brunovsky", "linearize_by_outputs", "relative_degree",
+    "static_fl_test", "Verdict", "errors", "examples",
+    "AffineMap", "DiscretizationMap", "LiftedMap", "backward_euler_map", "forward_euler_map",
+    "is_discretization_map", "is_symmetric", "lift_map", "midpoint_map", "theta_map",
+    "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",
+    "linear_form",
+]

@@ -1,0 +1,58 @@
+"""Exception types of fldisc.
+
+Every error names the object it is about and, where there is one, the point. All of them derive
+from :class:`FldiscError`, so ``except fldisc.errors.FldiscError`` catches everything the package
+raises on purpose.
+"""
+
+
+class FldiscError(Exception):
+    """Base class of every error raised by fldisc."""
+
+
+class InvalidInputError(FldiscError, ValueError):
+    """An argument is not of the kind required (not sympy, wrong symbols, wrong values)."""
+
+
+class NotSympyError(InvalidInputError, TypeError):
+    """An argument that must be a sympy expression, matrix or symbol is not one."""
+
+
+class DimensionError(InvalidInputError):
+    """Shapes do not match: a vector field of the wrong length, a matrix of the wrong size."""
+
+
+class ForeignSymbolError(InvalidInputError):
+    """An expression contains symbols that are neither states, inputs nor declared parameters."""
+
+
+class StepSizeError(InvalidInputError):
+    """A step size that is not a positive finite number (or a positive symbol)."""
+
+
+class RelativeDegreeError(FldiscError):
+    """Outputs without a well-defined vector relative degree, or whose degrees do not add to n."""
+
+
+class SingularDecouplingError(FldiscError):
+    """The decoupling matrix of the chosen outputs is singular (generically or at a point)."""
+
+
+class SingularPointError(FldiscError):
+    """A point on the singular set: DΦ or the decoupling matrix is not invertible there."""
+
+
+class ConvergenceError(FldiscError):
+    """A Newton iteration did not converge within its tolerance and iteration limit."""
+
+
+class DivergenceError(FldiscError):
+    """A simulated trajectory diverged or left the domain of the transformation."""
+
+
+class NotADiscretizationMapError(FldiscError):
+    """A map violates one of the two axioms of a discretization map."""
+
+
+class UndecidedError(FldiscError):
+    """A rank condition could not be decided at any sampled point."""

@@ -1,0 +1,57 @@
+"""Ready-made systems: the paper's Example 1 (``ex_1``, ``unicycle_extended``) and others."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from .linearization import FeedbackLaw, Linearization, linearize_by_outputs
+from .systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
+
+
+@dataclass(frozen=True)
+class Example:
+    """A worked example: the plant, its compensator, the extended system and its linearization,
+    with the operating data of a simulation (initial condition ``x0`` of the extended state, step
+    ``h``, horizon ``T``) and a stabilizing law ``controller(ξ) → μ``."""
+
+    name: str
+    system: ControlAffineSystem
+    compensator: DynamicCompensator | None
+    extended: ControlAffineSystem
+    outputs: tuple
+    linearization: Linearization
+    x0: np.ndarray
+    h: float
+    T: float
+    controller: FeedbackLaw
+
+
+@lru_cache(maxsize=None)
+def paper_example() -> Example:
+    """Example 1 of the paper with its compensator u1 = μ1, u2 = w, dw/dt = μ2.
+
+    Plant: dx/dt = (x2 + 2x2x3, x3, 0, 0) + (0, 0, 1, 0)u1 + (2x2x4, x4, 0, 1 + x3)u2.
+    Outputs y = (x1 − x2², x4), relative degrees (3, 2). Simulation data of the paper's Section
+    "Simulation Results": ξ(0) = ((0.5, 0.2, 0.1, 0.2), 0), h = 10⁻², T = 10 s, and the law
+    v = (−10(z1 + z2 + z3), −10(z4 + z5)) with z = Φ(ξ).
+    """
+    x1, x2, x3, x4, w = sp.symbols("x1 x2 x3 x4 w", real=True)
+    u1, u2, mu1, mu2 = sp.symbols("u1 u2 mu1 mu2", real=True)
+    plant = ControlAffineSystem(
+        x=[x1, x2, x3, x4],
+        f=[x2 + 2 * x2 * x3, x3, 0, 0],
+        g=[[0, 2 * x2 * x4], [0, x4], [1, 0], [0, 1 + x3]],
+        u=[u1, u2], name="Example 1")
+    comp = DynamicCompensator(w=[w], gamma=[0], delta=[[0, 1]], alpha=[0, w],
+                              beta=[[1, 0], [0, 0]], mu=[mu1, mu2], name="one integrator on u2")
+    ext = extend(plant, comp)
+    outputs = (x1 - x2**2, x4)
+    lin = linearize_by_outputs(ext, outputs)
+    K = [[-10, -10, -10, 0, 0], [0, 0, 0, -10, -10]]
+    return Example(name="paper Example 1", system=plant, compensator=comp, extended=ext,
+                   outputs=outputs, linearization=lin, x0=np.array([0.5, 0.2, 0.1, 0.2, 0.0]),
+                   h=1e-2, T=10.0, controller=lin.controller(K))

@@ -1,0 +1,157 @@
+"""Lie derivatives, Lie brackets and distributions on ℝⁿ, in sympy.
+
+Sign convention (used everywhere in fldisc and the book): for vector fields a, b,
+
+    [a, b] = Db·a − Da·b,    ad_f g = [f, g],    ad_f^{k+1} g = [f, ad_f^k g].
+
+Rank decisions on distributions are *generic*: they are made exactly at several random rational
+points (see :mod:`fldisc._sym`) and every verdict says so; :meth:`Distribution.rank_at` confirms a
+rank at a given operating point.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import sympy as sp
+
+from ._sym import GENERIC_POINTS, generic_rank, rank_at, to_float_point
+from .errors import DimensionError, NotSympyError
+from .verdict import Verdict
+
+
+def _column(v) -> sp.Matrix:
+    if isinstance(v, sp.MatrixBase):
+        return sp.Matrix(v).reshape(len(v), 1)
+    if isinstance(v, (list, tuple)):
+        return sp.Matrix(v)
+    raise NotSympyError(f"expected a vector field (sympy Matrix or list), got {type(v).__name__}")
+
+
+def jacobian(vec, x: Sequence[sp.Symbol]) -> sp.Matrix:
+    """The Jacobian matrix D vec = [∂vec_i/∂x_j]."""
+    return _column(vec).jacobian(sp.Matrix(x))
+
+
+def lie_derivative(h, f, x: Sequence[sp.Symbol], order: int = 1):
+    """L_f^order h = (∂h/∂x)·f applied ``order`` times; h a scalar or a column of scalars."""
+    f = _column(f)
+    if f.rows != len(x):
+        raise DimensionError(f"lie_derivative: f has {f.rows} components, x has {len(x)}")
+    scalar = not isinstance(h, sp.MatrixBase)
+    out = sp.Matrix([h]) if scalar else sp.Matrix(h)
+    for _ in range(order):
+        out = (out.jacobian(sp.Matrix(x)) * f).applyfunc(sp.expand)
+    return out[0] if scalar else out
+
+
+def lie_bracket(a, b, x: Sequence[sp.Symbol]) -> sp.Matrix:
+    """[a, b] = Db·a − Da·b."""
+    a, b = _column(a), _column(b)
+    if a.rows != len(x) or b.rows != len(x):
+        raise DimensionError(f"lie_bracket: fields of length {a.rows}, {b.rows} on {len(x)} states")
+    return (jacobian(b, x) * a - jacobian(a, x) * b).applyfunc(sp.expand)
+
+
+def ad(f, g, x: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
+    """ad_f^k g, with ad_f^0 g = g."""
+    out = _column(g)
+    for _ in range(k):
+        out = lie_bracket(f, out, x)
+    return out
+
+
+class BracketWitness(NamedTuple):
+    """A pair of spanning fields (indices into the basis, and the fields) and their bracket."""
+
+    i: int
+    j: int
+    a: sp.ImmutableMatrix
+    b: sp.ImmutableMatrix
+    bracket: sp.ImmutableMatrix
+
+
+class Distribution:
+    """The span of finitely many vector fields on ℝⁿ (coordinates ``x``).
+
+    ``params`` are further symbols the fields contain (a step size h, physical constants); they
+    are sampled like coordinates in generic-rank decisions.
+    """
+
+    def __init__(self, fields: Sequence, x: Sequence[sp.Symbol], params: Sequence[sp.Symbol] = ()):
+        self.x = tuple(x)
+        self.params = tuple(params)
+        self.fields = tuple(sp.ImmutableMatrix(_column(v)) for v in fields)
+        for v in self.fields:
+            if v.rows != len(self.x):
+                raise DimensionError(f"Distribution: a field has {v.rows} components, expected {len(self.x)}")
+
+    @property
+    def matrix(self) -> sp.Matrix:
+        """The n×k matrix whose columns are the spanning fields."""
+        if not self.fields:
+            return sp.zeros(len(self.x), 0)
+        return sp.Matrix.hstack(*self.fields)
+
+    @property
+    def _symbols(self):
+        return self.x + self.params
+
+    def rank(self) -> int:
+        """Generic rank (largest rank at random rational points)."""
+        return generic_rank(self.matrix, self._symbols)
+
+    def rank_at(self, point) -> int:
+        """Rank at ``point`` (a dict, or a sequence of coordinate values for x)."""
+        if not isinstance(point, dict):
+            point = to_float_point(self.x, point)
+        return rank_at(self.matrix, point)
+
+    def contains(self, v) -> bool:
+        """Generic membership: rank[D, v] == rank D."""
+        v = _column(v)
+        return generic_rank(self.matrix.row_join(v), self._symbols) == self.rank()
+
+    def basis(self) -> "Distribution":
+        """A generically independent subset of the spanning fields, spanning the same distribution."""
+        chosen: list = []
+        r = 0
+        for v in self.fields:
+            trial = Distribution(chosen + [v], self.x, self.params)
+            if trial.rank() > r:
+                chosen.append(v)
+                r += 1
+        return Distribution(chosen, self.x, self.params)
+
+    def __add__(self, other: "Distribution") -> "Distribution":
+        if other.x != self.x:
+            raise DimensionError("Distribution: cannot add distributions on different coordinates")
+        params = self.params + tuple(p for p in other.params if p not in self.params)
+        return Distribution(self.fields + other.fields, self.x, params)
+
+    def is_involutive(self) -> Verdict:
+        """Whether every bracket of spanning fields lies in the distribution (generically).
+
+        The witness of a failure is a :class:`BracketWitness` for the first pair of basis fields
+        whose bracket leaves the distribution.
+        """
+        base = self.basis()
+        r = len(base.fields)
+        for i in range(r):
+            for j in range(i + 1, r):
+                br = lie_bracket(base.fields[i], base.fields[j], self.x)
+                if not base.contains(br):
+                    return Verdict(False, f"[X{i}, X{j}] is not in the distribution (generic rank, "
+                                          f"{GENERIC_POINTS} random rational points)",
+                                   witness=BracketWitness(i, j, base.fields[i], base.fields[j],
+                                                          sp.ImmutableMatrix(br)), steps=(("basis", base.fields),))
+        return Verdict(True, f"all {r * (r - 1) // 2} brackets of a basis of {r} fields lie in the "
+                             f"distribution (generic rank, {GENERIC_POINTS} random rational points)",
+                       steps=(("basis", base.fields),))
+
+    def __len__(self) -> int:
+        return len(self.fields)
+
+    def __repr__(self) -> str:
+        return f"Distribution({len(self.fields)} fields on {len(self.x)} coordinates)"

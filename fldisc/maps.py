@@ -1,0 +1,227 @@
+"""Discretization maps TM ⊃ O → M × M and their lift through a diffeomorphism (paper: the
+retraction and discretization map definitions, Proposition ``r_lift``).
+
+A discretization map R = (R¹, R²) satisfies (i) R(x, 0) = (x, x) and (ii) ∂R²/∂v − ∂R¹/∂v = id
+at v = 0 (Barbero Liñán & Martín de Diego 2022). On ℝⁿ, with v the fibre coordinate:
+
+========== ============================ =====================================
+map        R(x, v)                      induced scheme of dx/dt = X(x)
+========== ============================ =====================================
+forward    (x, x + v)                   x⁺ = x + hX(x)
+backward   (x − v, x)                   x⁺ = x + hX(x⁺)
+midpoint   (x − v/2, x + v/2)           x⁺ = x + hX((x + x⁺)/2)
+θ-family   (x − θv, x + (1 − θ)v)       x⁺ = x + hX((1 − θ)x + θx⁺)
+========== ============================ =====================================
+
+Every map here is described by its *images* P = (P¹, P²) in a chart ψ: ψ(R^i(x, v)) = P^i(x, v).
+For a map given directly, ψ is the identity; for the lift (Φ⁻¹ × Φ⁻¹)∘R_Φ∘TΦ, ψ = Φ and
+P^i(x, v) = R_Φ^i(Φ(x), DΦ(x)v). Because ψ is a local diffeomorphism, the axioms and symmetry can
+be decided on the images without ever writing Φ⁻¹.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+from ._sym import residual_is_zero
+from .errors import DimensionError, InvalidInputError, NotADiscretizationMapError
+from .verdict import Verdict
+
+
+def _vec(prefix: str, n: int) -> sp.Matrix:
+    return sp.Matrix(sp.symbols(f"{prefix}1:{n + 1}", real=True))
+
+
+class DiscretizationMap:
+    """A map R(x, v) = (R¹(x, v), R²(x, v)) given by sympy expressions.
+
+    Subclasses describe the families above (:class:`AffineMap`) and lifts (:class:`LiftedMap`).
+    The generic class holds explicit expressions ``R1``, ``R2`` in base-point symbols ``x`` and
+    fibre symbols ``v`` (fixed dimension n), e.g. for a map of one's own.
+    """
+
+    name = "discretization map"
+    dim: int | None = None
+
+    def __init__(self, R1, R2, x: Sequence[sp.Symbol], v: Sequence[sp.Symbol], name: str = "R"):
+        self.name = name
+        self._x, self._v = tuple(x), tuple(v)
+        n = len(self._x)
+        if len(self._v) != n:
+            raise DimensionError(f"{name}: base point has {n} symbols, fibre {len(self._v)}")
+        self.R1, self.R2 = sp.ImmutableMatrix(R1), sp.ImmutableMatrix(R2)
+        if self.R1.shape != (n, 1) or self.R2.shape != (n, 1):
+            raise DimensionError(f"{name}: R¹ and R² must be columns of length {n}")
+        self.dim = n
+
+    def _check_dim(self, n: int) -> None:
+        if self.dim is not None and self.dim != n:
+            raise DimensionError(f"{self.name} is defined on ℝ^{self.dim}, not on ℝ^{n}")
+
+    def chart(self, x: sp.Matrix) -> sp.Matrix:
+        """ψ(x): the chart in which :meth:`images` are written (identity here)."""
+        return sp.Matrix(x)
+
+    def images(self, x: sp.Matrix, v: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
+        """(ψ(R¹(x, v)), ψ(R²(x, v))) for symbol (or expression) columns x and v."""
+        self._check_dim(len(x))
+        sub = dict(zip(self._x + self._v, list(x) + list(v)))
+        return sp.Matrix(self.R1).subs(sub, simultaneous=True), sp.Matrix(self.R2).subs(sub, simultaneous=True)
+
+    def __call__(self, x, v) -> tuple[sp.Matrix, sp.Matrix]:
+        """R(x, v), symbolically (maps given in the identity chart)."""
+        return self.images(sp.Matrix(x), sp.Matrix(v))
+
+    def __repr__(self) -> str:
+        return f"DiscretizationMap({self.name})"
+
+
+class AffineMap(DiscretizationMap):
+    """R(x, v) = (x + a·v, x + b·v) with scalars a, b; a discretization map iff b − a = 1.
+
+    The θ-family is a = −θ, b = 1 − θ. Its induced scheme of dx/dt = X collocates X at
+    (1 − θ)x_k + θx_{k+1}, and that of the linear system dz/dt = Az + Bv is linear:
+    z⁺ = A_h z + B_h v with A_h = (I − θhA)⁻¹(I + (1 − θ)hA), B_h = (I − θhA)⁻¹hB.
+    """
+
+    def __init__(self, a, b, name: str):
+        self.a, self.b = sp.nsimplify(a), sp.nsimplify(b)
+        self.name = name
+        self.dim = None
+
+    @property
+    def theta(self) -> sp.Expr:
+        """θ = −a: where the induced scheme evaluates the vector field."""
+        return -self.a
+
+    def images(self, x, v):
+        x, v = sp.Matrix(x), sp.Matrix(v)
+        if x.shape != v.shape:
+            raise DimensionError(f"{self.name}: x and v of different lengths")
+        return x + self.a * v, x + self.b * v
+
+    def __repr__(self) -> str:
+        return f"AffineMap({self.name}: (x + ({self.a})v, x + ({self.b})v))"
+
+
+def forward_euler_map() -> AffineMap:
+    """R(x, v) = (x, x + v): induces the explicit Euler scheme."""
+    return AffineMap(0, 1, "forward Euler map")
+
+
+def backward_euler_map() -> AffineMap:
+    """R(x, v) = (x − v, x): induces the implicit Euler scheme."""
+    return AffineMap(-1, 0, "backward Euler map")
+
+
+def midpoint_map() -> AffineMap:
+    """R(x, v) = (x − v/2, x + v/2): induces the implicit midpoint rule (symmetric)."""
+    return AffineMap(sp.Rational(-1, 2), sp.Rational(1, 2), "midpoint map")
+
+
+def theta_map(theta) -> AffineMap:
+    """R(x, v) = (x − θv, x + (1 − θ)v), θ ∈ [0, 1]."""
+    if isinstance(theta, bool) or not isinstance(theta, (int, float, sp.Rational, sp.Float)):
+        raise InvalidInputError(f"theta_map: θ must be a number in [0, 1], got {theta!r}")
+    t = sp.nsimplify(theta)
+    if not (0 <= t <= 1):
+        raise InvalidInputError(f"theta_map: θ = {theta} is outside [0, 1]")
+    return AffineMap(-t, 1 - t, f"θ-map (θ = {t})")
+
+
+class LiftedMap(DiscretizationMap):
+    """(Φ⁻¹ × Φ⁻¹) ∘ R_Φ ∘ TΦ for a map R_Φ on the linear side and Φ = ``lin.phi`` (paper:
+    ``dis_nonlin``). Written through its images in the chart Φ:
+    Φ(R^i(ξ, v)) = R_Φ^i(Φ(ξ), DΦ(ξ)v).
+    """
+
+    def __init__(self, inner: DiscretizationMap, lin):
+        self.inner = inner
+        self.linearization = lin
+        self.name = f"lift of the {inner.name} through Φ"
+        self.dim = lin.system.n
+        self._xi = sp.Matrix(lin.system.x)
+
+    def _on(self, x: sp.Matrix, expr: sp.Matrix) -> sp.Matrix:
+        return sp.Matrix(expr).subs(dict(zip(self._xi, x)), simultaneous=True)
+
+    def chart(self, x):
+        return self._on(sp.Matrix(x), self.linearization.phi)
+
+    def images(self, x, v):
+        x, v = sp.Matrix(x), sp.Matrix(v)
+        self._check_dim(len(x))
+        z = self.chart(x)
+        return self.inner.images(z, self._on(x, self.linearization.jacobian) * v)
+
+    def __call__(self, x, v):
+        raise InvalidInputError(f"{self.name}: its values need Φ⁻¹; use .images() (the values "
+                                f"under Φ) or a scheme's numeric step")
+
+    def __repr__(self) -> str:
+        return f"LiftedMap({self.inner.name})"
+
+
+def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
+    """The lift (Φ⁻¹ × Φ⁻¹) ∘ R ∘ TΦ of a map R on the linear coordinates (paper: ``r_lift``)."""
+    return LiftedMap(R, lin)
+
+
+def _fibre_jacobian(P: sp.Matrix, v: sp.Matrix, zero: dict) -> sp.Matrix:
+    return P.jacobian(v).subs(zero)
+
+
+def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
+    """Both axioms of a discretization map on ℝⁿ, decided symbolically on the images in the
+    chart ψ: (i) P^i(x, 0) = ψ(x) for i = 1, 2; (ii) Dψ(x)⁻¹(∂_v P² − ∂_v P¹)(x, 0) = I.
+
+    The witness of a failure is ``("axiom (i)", residual)`` or ``("axiom (ii)", residual)``.
+    """
+    try:
+        R._check_dim(n)
+    except DimensionError as exc:
+        return Verdict(False, str(exc), witness=("dimension", n))
+    x, v = _vec("x", n), _vec("dx", n)
+    if isinstance(R, LiftedMap):
+        x = sp.Matrix(R.linearization.system.x)
+    zero = {vi: 0 for vi in v}
+    P1, P2 = R.images(x, v)
+    psi = R.chart(x)
+    steps = []
+    for i, P in ((1, P1), (2, P2)):
+        ok, res = residual_is_zero(P.subs(zero) - psi)
+        steps.append((f"axiom (i), R^{i}(x, 0) − x under ψ", res))
+        if not ok:
+            return Verdict(False, f"{R.name}: axiom (i) fails, R^{i}(x, 0) ≠ x", witness=("axiom (i)", res),
+                           steps=tuple(steps))
+    D = _fibre_jacobian(P2, v, zero) - _fibre_jacobian(P1, v, zero)
+    Dpsi = psi.jacobian(x)
+    ok, res = residual_is_zero(D - Dpsi)
+    steps.append(("axiom (ii), (∂_v P² − ∂_v P¹) − Dψ at v = 0", res))
+    if not ok:
+        return Verdict(False, f"{R.name}: axiom (ii) fails, T R² − T R¹ ≠ id at the zero section",
+                       witness=("axiom (ii)", (Dpsi.inv() * D).applyfunc(sp.simplify)), steps=tuple(steps))
+    return Verdict(True, f"{R.name}: both axioms hold on ℝ^{n} (symbolic)", steps=tuple(steps))
+
+
+def require_discretization_map(R: DiscretizationMap, n: int) -> None:
+    """Raise NotADiscretizationMapError naming the map and the failing axiom."""
+    verdict = is_discretization_map(R, n)
+    if not verdict:
+        raise NotADiscretizationMapError(verdict.reason)
+
+
+def is_symmetric(R: DiscretizationMap, n: int | None = None) -> Verdict:
+    """Whether R(x, −v) = (R²(x, v), R¹(x, v)), decided on the images (symbolic)."""
+    n = n or R.dim or 2
+    x, v = _vec("x", n), _vec("dx", n)
+    if isinstance(R, LiftedMap):
+        x = sp.Matrix(R.linearization.system.x)
+    P1, P2 = R.images(x, v)
+    M1, M2 = R.images(x, -v)
+    ok, res = residual_is_zero(sp.Matrix.vstack(M1 - P2, M2 - P1))
+    if ok:
+        return Verdict(True, f"{R.name}: R(x, −v) = (R²(x, v), R¹(x, v)) (symbolic)")
+    return Verdict(False, f"{R.name} is not symmetric", witness=res)
