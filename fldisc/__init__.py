@@ -5,7 +5,7 @@ Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket conventio
 [a, b] = Db·a − Da·b, ad_f g = [f, g].
 """
 
-from . import errors, examples
+from . import errors, examples, maps, numeric, schemes, simulate
 from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
 from .linearization import (FeedbackLaw, Linearization, brunovsky, linearize_by_outputs,
                             relative_degree, static_fl_test)
@@ -22,7 +22,7 @@ __all__ = [
     "ControlAffineSystem", "DynamicCompensator", "ExtendedSystem", "extend",
     "Distribution", "ad", "jacobian", "lie_bracket", "lie_derivative",
     "FeedbackLaw", "Linearization", "brunovsky", "linearize_by_outputs", "relative_degree",
-    "static_fl_test", "Verdict", "errors", "examples",
+    "static_fl_test", "Verdict", "errors", "examples", "maps", "numeric", "schemes", "simulate",
     "AffineMap", "DiscretizationMap", "LiftedMap", "backward_euler_map", "forward_euler_map",
     "is_discretization_map", "is_symmetric", "lift_map", "midpoint_map", "theta_map",
     "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",

@@ -194,10 +194,12 @@ class Linearization:
         z = np.asarray(z, dtype=float)
         x = np.array(guess, dtype=float)
         self.check_regular(x, params)
-        for it in range(maxiter):
+        for it in range(maxiter + 1):
             r = self._phi_fun(x, params)[:, 0] - z
             if np.max(np.abs(r)) <= tol * (1.0 + np.max(np.abs(z))):
                 return x
+            if it == maxiter:  # the last iterate is checked too, and maxiter = 0 is allowed
+                break
             J = self._dphi_fun(x, params)
             try:
                 x = x - np.linalg.solve(J, r)

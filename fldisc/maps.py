@@ -21,6 +21,7 @@ be decided on the images without ever writing Φ⁻¹.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import sympy as sp
@@ -125,9 +126,9 @@ def theta_map(theta) -> AffineMap:
     """R(x, v) = (x − θv, x + (1 − θ)v), θ ∈ [0, 1]."""
     if isinstance(theta, bool) or not isinstance(theta, (int, float, sp.Rational, sp.Float)):
         raise InvalidInputError(f"theta_map: θ must be a number in [0, 1], got {theta!r}")
-    t = sp.nsimplify(theta)
-    if not (0 <= t <= 1):
+    if not math.isfinite(float(theta)) or not (0 <= float(theta) <= 1):
         raise InvalidInputError(f"theta_map: θ = {theta} is outside [0, 1]")
+    t = sp.nsimplify(theta)
     return AffineMap(-t, 1 - t, f"θ-map (θ = {t})")
 
 

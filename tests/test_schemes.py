@@ -1,0 +1,194 @@
+"""Discrete systems, induced schemes and the FL schemes of the main theorem."""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given, settings
+
+import fldisc as fd
+from fldisc.errors import (ConvergenceError, InvalidInputError, SingularPointError, StepSizeError)
+from strategies import flat_systems
+
+h = sp.Symbol("h", positive=True)
+MAPS = {
+    "forward": fd.forward_euler_map,
+    "backward": fd.backward_euler_map,
+    "midpoint": fd.midpoint_map,
+    "theta=0.3": lambda: fd.theta_map(0.3),
+}
+
+
+def test_euler_scheme_is_the_papers(paper):
+    x1, x2, x3, x4, w = paper.extended.x
+    mu1, mu2 = paper.extended.u
+    H = fd.schemes.H
+    expected = sp.Matrix([x1 + H * (x2 + 2 * x2 * (x3 + x4 * w)), x2 + H * (x3 + x4 * w), x3 + H * mu1,
+                          x4 + H * (1 + x3) * w, w + H * mu2])
+    euler = fd.euler_discretization(paper.extended, h)
+    assert euler.is_explicit
+    assert sp.expand(euler.F - expected) == sp.zeros(5, 1)
+
+
+@pytest.mark.parametrize("bad", [0, -0.1, float("nan"), float("inf"), "0.1", True, sp.Symbol("k")])
+def test_bad_step_sizes(paper, bad):
+    with pytest.raises(StepSizeError):
+        fd.euler_discretization(paper.extended, bad)
+
+
+def test_symbolic_step_needs_a_number_to_step(paper):
+    euler = fd.euler_discretization(paper.extended, h)
+    with pytest.raises(StepSizeError, match="symbolic"):
+        euler.step(paper.x0, [0, 0])
+    with pytest.raises(StepSizeError):
+        euler.step(paper.x0, [0, 0], h=-1.0)
+
+
+def test_forward_induced_scheme_is_euler(paper):
+    induced = fd.induced_scheme(paper.extended, fd.forward_euler_map(), h)
+    euler = fd.euler_discretization(paper.extended, h)
+    assert sp.expand(induced.F - euler.F) == sp.zeros(5, 1)
+
+
+@pytest.mark.parametrize("name,theta", [("backward", 1), ("midpoint", sp.Rational(1, 2)),
+                                        ("theta=0.3", sp.Rational(3, 10))])
+def test_implicit_induced_schemes_collocate(paper, name, theta):
+    """x⁺ − x − hX((1 − θ)x + θx⁺) = 0 is the residual (up to the base-point unknowns)."""
+    s = paper.extended
+    scheme = fd.induced_scheme(s, MAPS[name](), h)
+    rng = np.random.default_rng(1)
+    xk = paper.x0 + 0.1 * rng.standard_normal(5)
+    mu = rng.standard_normal(2)
+    xn = scheme.step(xk, mu, h=0.05)
+    X = fd.simulate._rhs(s)
+    colloc = (1 - float(theta)) * xk + float(theta) * xn
+    assert np.allclose(xn - xk, 0.05 * X(colloc, mu, ())[:, 0], atol=1e-12, rtol=0)
+
+
+def test_newton_agrees_with_the_explicit_step(paper):
+    euler = fd.euler_discretization(paper.extended, 0.01)
+    mu = np.array([0.4, -1.2])
+    assert np.allclose(euler.solve_step(paper.x0, mu), euler.step(paper.x0, mu), atol=1e-14, rtol=0)
+
+
+def test_newton_failure_is_reported():
+    """Backward Euler for dx/dt = x² + u has no real step when 1 − 4h(x + hu) < 0."""
+    x, u = sp.symbols("x u", real=True)
+    s = fd.ControlAffineSystem([x], [x**2], [[1]], [u], name="quadratic")
+    scheme = fd.induced_scheme(s, fd.backward_euler_map(), 1.0)
+    with pytest.raises(ConvergenceError, match="did not converge"):
+        scheme.step([2.0], [0.0])
+
+
+@pytest.mark.parametrize("name", MAPS)
+def test_certificate_on_the_paper_example(paper, name):
+    scheme = fd.fl_discretization(paper.extended, paper.linearization, MAPS[name](), h)
+    verdict = scheme.certificate(at=paper.x0)
+    assert verdict, verdict.reason
+    assert "symbolically" in verdict.reason
+
+
+@pytest.mark.parametrize("name", MAPS)
+def test_the_papers_feedback_is_exact_only_for_the_forward_map(paper, name):
+    scheme = fd.fl_discretization(paper.extended, paper.linearization, MAPS[name](), h)
+    verdict = scheme.certificate(at=paper.x0, feedback="paper")
+    assert bool(verdict) == (name == "forward")
+    if name != "forward":
+        assert verdict.witness is not None and verdict.steps[-1][1] > 1e-8
+
+
+@pytest.mark.parametrize("name", MAPS)
+def test_linear_form(paper, name):
+    R = MAPS[name]()
+    scheme = fd.fl_discretization(paper.extended, paper.linearization, R, h)
+    A, B = sp.Matrix(paper.linearization.A), sp.Matrix(paper.linearization.B)
+    Ah, Bh = scheme.linear_form
+    I = sp.eye(5)
+    th = R.theta
+    assert sp.expand((I - th * h * A) * Ah - (I + (1 - th) * h * A)) == sp.zeros(5, 5)
+    assert sp.expand((I - th * h * A) * Bh - h * B) == sp.zeros(5, 2)
+
+
+def test_forward_linear_form_is_the_papers_corrected(paper):
+    """ex1_dlin with its typo corrected: z2⁺ = z2 + h z3 (the paper prints h z4)."""
+    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), h)
+    Ah, Bh = scheme.linear_form
+    z = sp.Matrix(sp.symbols("z1:6"))
+    v1, v2 = sp.symbols("v1 v2")
+    rhs = Ah * z + Bh * sp.Matrix([v1, v2])
+    expected = sp.Matrix([z[0] + h * z[1], z[1] + h * z[2], z[2] + h * v1, z[3] + h * z[4], z[4] + h * v2])
+    assert sp.expand(rhs - expected) == sp.zeros(5, 1)
+
+
+def test_forward_fl_scheme_closed_form_and_newton_agree(paper):
+    lin = paper.linearization
+    scheme = fd.fl_discretization(paper.extended, lin, fd.forward_euler_map(), h)
+    closed = scheme.explicit_form(paper.x0)
+    assert closed is not None
+    fun = fd.numeric.compile_matrix(closed, scheme.x, scheme.u, (scheme.h,), ())
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        xi = paper.x0 + 0.05 * rng.standard_normal(5)
+        mu = rng.standard_normal(2)
+        assert np.allclose(fun(xi, mu, (0.01,), ())[:, 0], scheme.step(xi, mu, h=0.01), atol=1e-12, rtol=0)
+
+
+def test_image_form_is_ex1_disc_nonlin(paper):
+    lin, s = paper.linearization, paper.extended
+    scheme = fd.fl_discretization(s, lin, fd.forward_euler_map(), h)
+    H = fd.schemes.H
+    expected = lin.phi + H * lin.jacobian * s.rhs
+    assert sp.expand(scheme.image_form - expected) == sp.zeros(5, 1)
+
+
+def test_base_point_and_feedback(paper):
+    """For θ ≠ 0 the feedback is evaluated where the scheme evaluates the field, not at ξ_k."""
+    lin = paper.linearization
+    scheme = fd.fl_discretization(paper.extended, lin, fd.midpoint_map(), h)
+    xi, v = paper.x0, np.array([0.5, -0.3])
+    y = scheme.base_point(xi, v, h=0.1)
+    xn = scheme.step(xi, scheme.feedback(xi, v, h=0.1), h=0.1)
+    assert np.allclose(lin.phi_numeric(y), (lin.phi_numeric(xi) + lin.phi_numeric(xn)) / 2, atol=1e-12)
+    assert not np.allclose(scheme.feedback(xi, v, h=0.1), scheme.paper_feedback(xi, v), atol=1e-6)
+
+
+def test_feedback_on_the_singular_set_is_refused(paper):
+    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), h)
+    on_singular = np.array([0.0, 0.0, 0.0, 1.0, 1.0])  # 1 + x3 − w x4 = 0
+    with pytest.raises(SingularPointError, match="singular set"):
+        scheme.feedback(on_singular, [0.0, 0.0], h=0.01)
+
+
+def test_fl_discretization_needs_a_theta_map_and_its_own_linearization(paper):
+    p, q = sp.symbols("p q")
+    other = fd.DiscretizationMap([p], [p + q + q**2], [p], [q], name="quadratic")
+    with pytest.raises(InvalidInputError, match="θ-family"):
+        fd.fl_discretization(paper.extended, paper.linearization, other, h)
+    with pytest.raises(InvalidInputError, match="linearization"):
+        fd.fl_discretization(paper.system, paper.linearization, fd.forward_euler_map(), h)
+
+
+@settings(max_examples=6)
+@given(flat_systems(max_n=3))
+def test_certificate_on_random_systems(r):
+    lin = fd.linearize_by_outputs(r.system, r.outputs)
+    for name, make in MAPS.items():
+        verdict = fd.fl_discretization(r.system, lin, make(), h).certificate(samples=3)
+        assert verdict, (name, verdict.reason)
+
+
+@settings(max_examples=6)
+@given(flat_systems(max_n=3))
+def test_implicit_step_agrees_with_the_explicit_form(r):
+    """Where the scheme has a closed form (forward map), Newton on Φ gives the same step."""
+    lin = fd.linearize_by_outputs(r.system, r.outputs)
+    scheme = fd.fl_discretization(r.system, lin, fd.forward_euler_map(), h)
+    n, m = r.system.n, r.system.m
+    closed = scheme.explicit_form([0] * n)
+    assert closed is not None
+    fun = fd.numeric.compile_matrix(closed, scheme.x, scheme.u, (scheme.h,), ())
+    xi, mu = np.full(n, 0.1), np.linspace(-0.5, 0.5, m)
+    newton = scheme.step(xi, mu, h=0.01)
+    assert np.allclose(fun(xi, mu, (0.01,), ())[:, 0], newton, atol=1e-11, rtol=0)
+    assert math.isfinite(float(np.max(np.abs(newton))))
