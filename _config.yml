@@ -1,0 +1,99 @@
+# Jupyter Book 1.x configuration (jupyter-book==1.0.4.post1; 2.x would ignore this file).
+# Build: `make book`, i.e. `jupyter-book build . -W -n --keep-going` from a clean _build.
+
+title: Feedback-linearizable discretizations
+author: The fldisc developers
+copyright: "2024"
+logo: ""
+
+# Only the pages listed in _toc.yml are built.
+only_build_toc_files: true
+exclude_patterns:
+  - .venv
+  - .venv/**
+  - _build
+  - _build/**
+  - tests
+  - tests/**
+  - benchmarks
+  - benchmarks/**
+  - README.md
+  - fldisc
+  - fldisc/**
+  - "**/.*"          # hidden files and folders (.git, .ci, .ipynb_checkpoints, ...)
+  - ".*"
+  - "**/.ipynb_checkpoints"
+
+#######################################################################################
+# Execution: every notebook is executed on every build (`make book` also removes
+# _build first, so there is no stale cache), and a failing cell fails the build.
+execute:
+  execute_notebooks: force
+  timeout: 600
+  allow_errors: false
+  raise_on_error: true
+  run_in_temp: false     # the notebook's own directory (book/) is the working directory
+  stderr_output: show
+
+#######################################################################################
+# Parsing
+parse:
+  myst_enable_extensions:
+    - amsmath
+    - dollarmath
+    - colon_fence
+    - deflist
+
+#######################################################################################
+# Citations (sphinxcontrib-bibtex)
+bibtex_bibfiles:
+  - book/references.bib
+
+#######################################################################################
+# HTML: no button needs the network or a repository URL.
+html:
+  use_repository_button: false
+  use_edit_page_button: false
+  use_issues_button: false
+  use_multitoc_numbering: true
+  home_page_in_navbar: true
+  comments:
+    hypothesis: false
+    utterances: false
+
+launch_buttons:
+  notebook_interface: classic
+  binderhub_url: ""
+  jupyterhub_url: ""
+  colab_url: ""
+  deepnote_url: ""
+  thebe: false
+
+latex:
+  latex_engine: pdflatex
+  use_jupyterbook_latex: true
+
+#######################################################################################
+sphinx:
+  extra_extensions:
+    - sphinx_proof
+    - sphinxcontrib.bibtex
+  config:
+    bibtex_reference_style: label
+    # Equation numbers per page; {eq} references resolve across pages.
+    math_numfig: true
+    numfig: true
+    # LaTeX macros available in every page and notebook of the rendered book.
+    # (Plain Jupyter does not read this: in a notebook, prefer writing \mathbb{R} or define
+    # the macro in a hidden markdown cell with $\newcommand{\R}{\mathbb{R}}$.)
+    mathjax3_config:
+      tex:
+        macros:
+          R: "\\mathbb{R}"
+          N: "\\mathbb{N}"
+          D: "\\mathrm{D}"
+          ad: "\\operatorname{ad}"
+          Lie: ["\\mathcal{L}_{#1}", 1]
+          span: "\\operatorname{span}"
+          rank: "\\operatorname{rank}"
+    # nitpick_ignore: (none needed so far; add entries narrowly, each with its reason)
