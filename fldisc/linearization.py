@@ -40,11 +40,13 @@ def static_fl_test(system: ControlAffineSystem, at=None) -> Verdict:
     x, n = system.x, system.n
     point = None if at is None else to_float_point(x, at)
     where = "generically" if point is None else f"near {tuple(point.values())}"
-    fields = [system.g_column(k) for k in range(system.m)]
+    last = [system.g_column(k) for k in range(system.m)]  # ad_f^i g_k, updated in place
+    fields = list(last)
     steps = []
     for i in range(n):
         if i > 0:
-            fields += [sp.ImmutableMatrix(ad(system.f, system.g_column(k), x, i)) for k in range(system.m)]
+            last = [sp.ImmutableMatrix(ad(system.f, g, x)) for g in last]
+            fields += last
         G = Distribution(fields, x, system.params)
         rank = G.rank()
         step = {"i": i, "fields": tuple(fields), "rank": rank}

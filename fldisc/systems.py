@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import sympy as sp
 
 from ._sym import as_matrix, as_symbols, check_symbols, generic_rank
-from .errors import DimensionError, InvalidInputError
+from .errors import DimensionError, InvalidInputError, NotSympyError
 
 
 class ControlAffineSystem:
@@ -106,8 +106,13 @@ class DynamicCompensator:
             raise DimensionError(f"{name}: the compensator needs at least one new input μ")
         self.gamma = as_matrix(gamma, q, 1, "gamma", name) if q else sp.ImmutableMatrix(0, 1, [])
         self.delta = as_matrix(delta, q, p, "delta", name) if q else sp.ImmutableMatrix(0, p, [])
-        alpha_m = sp.Matrix(alpha) if not isinstance(alpha, sp.MatrixBase) else alpha
-        m = alpha_m.shape[0] if alpha_m.shape[1] == 1 else alpha_m.shape[1]
+        if not isinstance(alpha, (sp.MatrixBase, list, tuple)):
+            raise NotSympyError(f"{name}: alpha must be a sympy Matrix or a list, got {type(alpha).__name__}")
+        try:
+            alpha_m = sp.Matrix(alpha) if not isinstance(alpha, sp.MatrixBase) else alpha
+            m = alpha_m.shape[0] if alpha_m.shape[1] == 1 else alpha_m.shape[1]
+        except (TypeError, ValueError, sp.SympifyError):  # let as_matrix say what is wrong
+            m = len(alpha)
         self.alpha = as_matrix(alpha, m, 1, "alpha", name)
         self.beta = as_matrix(beta, m, p, "beta", name)
 
