@@ -111,7 +111,7 @@ def random_rational_points(symbols: Sequence[sp.Symbol], count: int, seed: int =
 
 def rank_at(mat: sp.MatrixBase, point: dict) -> int:
     """Rank of ``mat`` at ``point``: exact for rational values, 40-digit SVD otherwise."""
-    val = sp.Matrix(mat).subs(point)
+    val = sp.Matrix(mat).xreplace(point)
     if all(e.is_Rational for e in val):
         return val.rank()
     try:
@@ -142,3 +142,90 @@ def to_float_point(symbols: Sequence[sp.Symbol], values) -> dict:
     if len(values) != len(symbols):
         raise DimensionError(f"point has {len(values)} coordinates, expected {len(symbols)} ({symbols})")
     return {s: sp.nsimplify(v) if isinstance(v, float) else sp.sympify(v) for s, v in zip(symbols, values)}
+
+
+def _domain_pair(A: sp.MatrixBase, B: sp.MatrixBase):
+    from sympy.polys.matrices import DomainMatrix
+
+    dA, dB = DomainMatrix.from_Matrix(sp.Matrix(A)), DomainMatrix.from_Matrix(sp.Matrix(B))
+    dA, dB = dA.unify(dB)
+    dA = dA.to_field()
+    return dA, dB.convert_to(dA.domain)
+
+
+def solve_rational(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.Matrix:
+    """A⁻¹B for matrices of rational functions, in sympy's fraction-field arithmetic (fast)."""
+    dA, dB = _domain_pair(A, B)
+    return dA.lu_solve(dB).to_Matrix()
+
+
+def rref_rows(M: sp.MatrixBase) -> list[sp.Matrix]:
+    """The nonzero rows of the reduced row-echelon form of M, over the field of rational
+    functions of its symbols (exact)."""
+    from sympy.polys.matrices import DomainMatrix
+
+    if M.rows == 0 or M.cols == 0:
+        return []
+    dM = DomainMatrix.from_Matrix(sp.Matrix(M)).to_field()
+    # The sparse Gauss-Jordan of sympy 1.14 can divide by a zero of the fraction field on
+    # some inputs (ZeroDivisionError); the dense variant does not.
+    R, pivots = dM.rref(method="GJ_dense")
+    R = R.to_Matrix()
+    return [R.row(i) for i in range(len(pivots))]
+
+
+def symbolic_rank(M: sp.MatrixBase) -> int | None:
+    """The rank of M over the field of rational functions of its symbols (exact), or None when
+    its entries are not rational functions (then only generic ranks at points are available)."""
+    from sympy.polys.matrices import DomainMatrix
+
+    if M.rows == 0 or M.cols == 0:
+        return 0
+    dM = DomainMatrix.from_Matrix(sp.Matrix(M))
+    if dM.domain.is_EX or dM.domain.is_EXRAW:
+        return None
+    return dM.to_field().rank()
+
+
+def exact_bracket_closure(fields: Sequence[sp.MatrixBase], x: Sequence[sp.Symbol]):
+    """Decide exactly whether the brackets [X_i, X_j] = DX_j·X_i − DX_i·X_j of the
+    (generically independent) ``fields`` lie in their span.
+
+    The fields are first scaled by their denominators (which changes neither the span nor its
+    closure under brackets), so all entries are polynomials; a bracket lies in the span iff every
+    bordered (r + 1)-minor through a fixed nonzero r-minor vanishes identically. Those
+    determinants are computed fraction-free in sympy's polynomial rings. Returns None when the
+    entries are not rational functions, True when every bracket is in the span, or the first
+    failing pair (i, j).
+    """
+    from sympy.polys.matrices import DomainMatrix
+
+    n, r = len(x), len(fields)
+    if r == n:
+        return True
+    cols = []
+    for f in fields:
+        num_den = [sp.fraction(sp.cancel(e)) for e in f]
+        den = sp.lcm([d for _, d in num_den]) if num_den else sp.S.One
+        cols.append(sp.Matrix([sp.cancel(e * den) for e in f]))
+    S = sp.Matrix.hstack(*cols)
+    dS = DomainMatrix.from_Matrix(S)
+    if dS.domain.is_EX or dS.domain.is_EXRAW or not (dS.domain.is_ZZ or dS.domain.is_QQ or dS.domain.is_PolynomialRing):
+        return None
+    syms = sorted(S.free_symbols, key=str)
+    point = random_rational_points(syms, 1, seed=11)[0]
+    pivots = S.xreplace(point).T.rref()[1]  # rows of S where an r-minor is nonzero
+    if len(pivots) < r:
+        return None
+    others = [k for k in range(n) if k not in pivots]
+    for i in range(r):
+        for j in range(i + 1, r):
+            a, b = cols[i], cols[j]
+            br = (b.jacobian(sp.Matrix(x)) * a - a.jacobian(sp.Matrix(x)) * b).applyfunc(sp.expand)
+            for k in others:
+                rows = list(pivots) + [k]
+                minor = S.extract(rows, list(range(r))).row_join(br.extract(rows, [0]))
+                dM = DomainMatrix.from_Matrix(minor)
+                if not dM.domain.is_zero(dM.det()):
+                    return (i, j)
+    return True

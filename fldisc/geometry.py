@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import sympy as sp
 
-from ._sym import GENERIC_POINTS, generic_rank, rank_at, to_float_point
+from ._sym import GENERIC_POINTS, exact_bracket_closure, generic_rank, rank_at, to_float_point
 from .errors import DimensionError, NotSympyError
 from .verdict import Verdict
 
@@ -39,19 +39,24 @@ def lie_derivative(h, f, x: Sequence[sp.Symbol], order: int = 1):
     f = _column(f)
     if f.rows != len(x):
         raise DimensionError(f"lie_derivative: f has {f.rows} components, x has {len(x)}")
-    scalar = not isinstance(h, sp.MatrixBase)
-    out = sp.Matrix([h]) if scalar else sp.Matrix(h)
+    scalar = not isinstance(h, (sp.MatrixBase, list, tuple))   # a list is a column of scalars
+    out = sp.Matrix([h]) if scalar else sp.Matrix(h).reshape(len(h), 1)
     for _ in range(order):
         out = (out.jacobian(sp.Matrix(x)) * f).applyfunc(sp.expand)
     return out[0] if scalar else out
 
 
-def lie_bracket(a, b, x: Sequence[sp.Symbol]) -> sp.Matrix:
-    """[a, b] = Db·a − Da·b."""
+def lie_bracket(a, b, x: Sequence[sp.Symbol], simplify: bool = True) -> sp.Matrix:
+    """[a, b] = Db·a − Da·b; entries expanded (polynomials) or cancelled (rational functions)
+    unless ``simplify`` is False."""
     a, b = _column(a), _column(b)
     if a.rows != len(x) or b.rows != len(x):
         raise DimensionError(f"lie_bracket: fields of length {a.rows}, {b.rows} on {len(x)} states")
-    return (jacobian(b, x) * a - jacobian(a, x) * b).applyfunc(sp.expand)
+    out = jacobian(b, x) * a - jacobian(a, x) * b
+    if not simplify:
+        return out
+    polynomial = all(e.is_polynomial(*x) for e in out)
+    return out.applyfunc(sp.expand if polynomial else sp.cancel)
 
 
 def ad(f, g, x: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
@@ -113,16 +118,18 @@ class Distribution:
         v = _column(v)
         return generic_rank(self.matrix.row_join(v), self._symbols) == self.rank()
 
+    def basis_indices(self) -> tuple[int, ...]:
+        """Indices of a generically independent subset of the spanning fields (greedy, in order)."""
+        chosen: list[int] = []
+        for k, v in enumerate(self.fields):
+            trial = Distribution([self.fields[i] for i in chosen] + [v], self.x, self.params)
+            if trial.rank() > len(chosen):
+                chosen.append(k)
+        return tuple(chosen)
+
     def basis(self) -> "Distribution":
         """A generically independent subset of the spanning fields, spanning the same distribution."""
-        chosen: list = []
-        r = 0
-        for v in self.fields:
-            trial = Distribution(chosen + [v], self.x, self.params)
-            if trial.rank() > r:
-                chosen.append(v)
-                r += 1
-        return Distribution(chosen, self.x, self.params)
+        return Distribution([self.fields[i] for i in self.basis_indices()], self.x, self.params)
 
     def __add__(self, other: "Distribution") -> "Distribution":
         if other.x != self.x:
@@ -130,25 +137,35 @@ class Distribution:
         params = self.params + tuple(p for p in other.params if p not in self.params)
         return Distribution(self.fields + other.fields, self.x, params)
 
-    def is_involutive(self) -> Verdict:
-        """Whether every bracket of spanning fields lies in the distribution (generically).
+    def is_involutive(self, symbolic: bool = False) -> Verdict:
+        """Whether every bracket of spanning fields lies in the distribution.
 
-        The witness of a failure is a :class:`BracketWitness` for the first pair of basis fields
-        whose bracket leaves the distribution.
+        Membership is decided by generic ranks at random rational points; with ``symbolic`` it is
+        also decided exactly, by ranks over the field of rational functions (when the entries are
+        rational functions), and the exact answer is the one returned. The witness of a failure is
+        a :class:`BracketWitness` for the first pair of basis fields whose bracket leaves the
+        distribution.
         """
         base = self.basis()
         r = len(base.fields)
+        how = f"generic rank, {GENERIC_POINTS} random rational points"
+        exact = exact_bracket_closure(base.fields, self.x) if symbolic and r > 1 else None
+        if exact is not None:
+            how += "; confirmed exactly over the rational functions"
         for i in range(r):
             for j in range(i + 1, r):
-                br = lie_bracket(base.fields[i], base.fields[j], self.x)
-                if not base.contains(br):
-                    return Verdict(False, f"[X{i}, X{j}] is not in the distribution (generic rank, "
-                                          f"{GENERIC_POINTS} random rational points)",
+                if exact is not None:
+                    inside = exact is True or exact != (i, j)
+                else:
+                    inside = base.contains(lie_bracket(base.fields[i], base.fields[j], self.x, simplify=False))
+                if not inside:
+                    br = lie_bracket(base.fields[i], base.fields[j], self.x)
+                    return Verdict(False, f"[X{i}, X{j}] is not in the distribution ({how})",
                                    witness=BracketWitness(i, j, base.fields[i], base.fields[j],
-                                                          sp.ImmutableMatrix(br)), steps=(("basis", base.fields),))
+                                                          sp.ImmutableMatrix(br)),
+                                   steps=(("basis", base.fields),))
         return Verdict(True, f"all {r * (r - 1) // 2} brackets of a basis of {r} fields lie in the "
-                             f"distribution (generic rank, {GENERIC_POINTS} random rational points)",
-                       steps=(("basis", base.fields),))
+                             f"distribution ({how})", steps=(("basis", base.fields),))
 
     def __len__(self) -> int:
         return len(self.fields)

@@ -64,7 +64,7 @@ class DiscreteSystem:
     """
 
     def __init__(self, system: ControlAffineSystem, h, *, F=None, residual=None, x_next=None,
-                 aux=(), guess=None, name="discrete system", tol=1e-12, maxiter=30):
+                 aux=(), guess=None, name="discrete system", tol=1e-14, maxiter=30):
         self.system = system
         self.name = name
         self.h, self.h_value = check_step(h, name)
@@ -102,6 +102,14 @@ class DiscreteSystem:
     def is_explicit(self) -> bool:
         return self.F is not None
 
+    @property
+    def chart_form(self) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix] | None:
+        """(Q, ψ) with ψ(x_{k+1}) = Q(x_k, u_k) and ψ a local diffeomorphism of X, when the
+        scheme is explicit in a chart; None for implicit schemes. Here ψ is the identity."""
+        if self.F is None:
+            return None
+        return self.F, sp.ImmutableMatrix(self.x)
+
     def _groups(self):
         return (self.x, self.u, (self.h,), self.params)
 
@@ -135,13 +143,18 @@ class DiscreteSystem:
             r = res(w, x, u, (hv,), params)[:, 0]
             if not np.all(np.isfinite(r)):
                 break
-            if np.max(np.abs(r)) <= self.tol * scale:
+            size = float(np.max(np.abs(r)))
+            if size <= self.tol * scale:
                 return w
             try:
-                w = w - np.linalg.solve(jac(w, x, u, (hv,), params), r)
+                dw = np.linalg.solve(jac(w, x, u, (hv,), params), r)
             except np.linalg.LinAlgError:
                 raise SingularPointError(f"{self.name}: singular Newton Jacobian at x_k = {x.tolist()}, "
                                          f"u_k = {u.tolist()}, h = {hv}")
+            w = w - dw
+            # At machine precision the residual stops shrinking: accept a stagnated tiny update.
+            if np.max(np.abs(dw)) <= 1e-15 * (1.0 + np.max(np.abs(w))) and size <= 1e-9 * scale:
+                return w
         raise ConvergenceError(f"{self.name}: the implicit step from x_k = {x.tolist()} with "
                                f"u_k = {u.tolist()}, h = {hv} did not converge in {self.maxiter} "
                                f"Newton steps (tolerance {self.tol})")
@@ -292,6 +305,13 @@ class FLScheme(DiscreteSystem):
         if inv is None:
             return None
         return sp.ImmutableMatrix(_subs(inv, self.linearization.z, self._target))
+
+    @property
+    def chart_form(self):
+        """(Q, Φ) with Φ(ξ_{k+1}) = Q(ξ_k, μ_k), for the forward map; None otherwise."""
+        if self._target is None:
+            return None
+        return sp.ImmutableMatrix(self._target), self.linearization.phi
 
     @property
     def image_form(self) -> sp.ImmutableMatrix | None:
