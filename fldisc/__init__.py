@@ -5,8 +5,9 @@ Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket conventio
 [a, b] = Db·a − Da·b, ad_f g = [f, g].
 """
 
-from . import errors, examples, maps, numeric, schemes, simulate
+from . import errors, examples, grizzle, maps, numeric, schemes, simulate
 from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
+from .grizzle import grizzle_test, kernel_distribution
 from .linearization import (FeedbackLaw, Linearization, brunovsky, linearize_by_outputs,
                             relative_degree, static_fl_test)
 from .maps import (AffineMap, DiscretizationMap, LiftedMap, backward_euler_map, forward_euler_map,
@@ -14,6 +15,8 @@ from .maps import (AffineMap, DiscretizationMap, LiftedMap, backward_euler_map, 
 from .schemes import (DiscreteSystem, FLScheme, euler_discretization, fl_discretization,
                       induced_scheme, linear_form)
 from .systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
+# ``fd.simulate(dsys, x0, controller, h, T)`` calls the function; ``fd.simulate.<name>`` is the module.
+from .simulate import LinearLaw, Trajectory, global_error, reference_trajectory
 from .verdict import Verdict
 
 __version__ = "0.1.0"
@@ -26,5 +29,16 @@ __all__ = [
     "AffineMap", "DiscretizationMap", "LiftedMap", "backward_euler_map", "forward_euler_map",
     "is_discretization_map", "is_symmetric", "lift_map", "midpoint_map", "theta_map",
     "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",
-    "linear_form",
+    "linear_form", "grizzle", "grizzle_test", "kernel_distribution",
+    "LinearLaw", "Trajectory", "global_error", "reference_trajectory", "plots", "widgets",
 ]
+
+
+def __getattr__(name):
+    # fldisc.plots and fldisc.widgets need matplotlib (and, for the widget itself, ipywidgets):
+    # they are imported on first use, so that ``import fldisc`` works without them.
+    if name in ("plots", "widgets"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'fldisc' has no attribute {name!r}")

@@ -56,3 +56,22 @@ class NotADiscretizationMapError(FldiscError):
 
 class UndecidedError(FldiscError):
     """A rank condition could not be decided at any sampled point."""
+
+
+class HorizonError(InvalidInputError):
+    """A simulation horizon T that is not a positive finite multiple of the step h (within rounding)."""
+
+
+class NonFiniteError(InvalidInputError):
+    """NaN or infinity where a finite number is required (an initial condition, a gain)."""
+
+
+class DomainError(FldiscError, ValueError):
+    """A point outside the domain of Φ, or a z with no preimage on the chosen branch of Φ⁻¹."""
+
+
+class LeftDomainError(DivergenceError):
+    """A simulated trajectory left the domain of Φ: a state reached (or crossed) the singular set,
+    or a step had no solution in the domain. The exception carries ``t``, ``k``, ``state`` and
+    ``failure`` (and, from :func:`fldisc.simulate.simulate`, the trajectory so far as ``partial``);
+    DivergenceError raised by the simulation carries the same attributes."""
