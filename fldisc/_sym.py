@@ -12,6 +12,7 @@ import random
 from collections.abc import Iterable, Sequence
 
 import mpmath
+import numpy as np
 import sympy as sp
 
 from .errors import DimensionError, ForeignSymbolError, InvalidInputError, NotSympyError
@@ -51,6 +52,8 @@ def as_matrix(value, rows: int, cols: int, what: str, owner: str) -> sp.Immutabl
 
     A flat sequence of length ``rows`` is accepted for a column (cols == 1).
     """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        value = value.tolist()  # numeric arrays (gains, constant matrices) are welcome
     if isinstance(value, sp.MatrixBase):
         mat = value
     elif isinstance(value, (list, tuple)):

@@ -221,9 +221,10 @@ class Linearization:
         """
         return _inverse_expr(self, tuple(sp.nsimplify(a) for a in at))
 
-    def controller(self, K):
-        """The state feedback μ(x) = α(x) + β(x)·K·Φ(x) (v = Kz) as a :class:`FeedbackLaw`."""
-        return FeedbackLaw(self, K)
+    def controller(self, K, params=()):
+        """The state feedback μ(x) = α(x) + β(x)·K·Φ(x) (v = Kz) as a :class:`FeedbackLaw`;
+        ``params`` are the values of the system's parameters, if it has any."""
+        return FeedbackLaw(self, K, params)
 
     def __repr__(self) -> str:
         return (f"Linearization({self.system.name!r}, outputs={list(self.outputs)}, "
@@ -259,14 +260,16 @@ class FeedbackLaw:
     is the symbolic law in x.
     """
 
-    def __init__(self, lin: Linearization, K):
+    def __init__(self, lin: Linearization, K, params=()):
         self.linearization = lin
         s = lin.system
         self.K = as_matrix(K, s.m, s.n, "K (gain)", "FeedbackLaw")
         self.expr = sp.ImmutableMatrix(
             lin.feedback.subs(dict(zip(lin.v, self.K * lin.phi))).applyfunc(sp.cancel))
         self._fun = compile_matrix(self.expr, s.x, s.params)
-        self._params = ()
+        if len(params) != len(s.params):
+            raise DimensionError(f"FeedbackLaw: {s.name} has parameters {s.params}, got values {params}")
+        self._params = tuple(params)
 
     def __call__(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -310,14 +313,15 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
         raise DimensionError(f"{system.name}: {len(ys)} outputs given for m = {system.m} inputs; "
                              f"linearizing outputs come one per input")
     check_symbols(ys, set(system.x) | set(system.params), "outputs", system.name)
-    lin = _linearize(system, tuple(ys))
+    lin = _linearize(system, system.name, tuple(ys))
     if at is not None:
         lin.check_regular(at)
     return lin
 
 
 @lru_cache(maxsize=64)
-def _linearize(system: ControlAffineSystem, ys: tuple) -> Linearization:
+def _linearize(system: ControlAffineSystem, name: str, ys: tuple) -> Linearization:
+    """Cached on the system, its name (so messages name the right system) and the outputs."""
     x = system.x
     degrees, chains = [], []
     for y in ys:
