@@ -1,0 +1,13 @@
+# Table of contents (Jupyter Book 1.x, sphinx-external-toc "jb-book" format).
+# To add a chapter: create book/NN_slug.ipynb and add a line `- file: book/NN_slug`
+# (no extension) under `chapters`, in reading order. tests/test_notebooks_clean.py
+# checks that every notebook in book/ is listed here and vice versa.
+format: jb-book
+root: book/intro
+chapters:
+  - file: book/01_feedback_linearization
+  - file: book/02_discretization_maps
+  - file: book/03_main_theorem
+  - file: book/04_example_scheme
+  - file: book/06_simulation
+  - file: book/bibliography
