@@ -147,41 +147,35 @@ def _panels(trajs):
     return {"": trajs}
 
 
+def _panel_figure(trajs, draw, ylabel: str, height: float, labels, title) -> BookFigure:
+    """One panel per trajectory, side by side with a shared y-axis, each drawn by ``draw``."""
+    panels = _panels(trajs)
+    fig = BookFigure(figsize=(4.4 * len(panels) + 0.6, height), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True))
+    for ax, (name, traj) in zip(axes, panels.items()):
+        draw(ax, traj, labels)
+        if name:
+            ax.set_title(name, fontsize=10)
+    axes[0].set_ylabel(ylabel)
+    axes[-1].legend(fontsize=8, loc="upper right")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
 def states_plot(trajs, labels=None, title: str | None = None) -> BookFigure:
     """The states ξ_k = (x_k, w_k) against t_k, one line per component (paper: ``fig:state_ex1``).
 
     ``trajs``: a :class:`fldisc.simulate.Trajectory`, or a mapping panel title → Trajectory for
     panels side by side with a shared y-axis (e.g. the lifted scheme beside the Euler scheme).
     ``labels`` default to ξ_1…ξ_n."""
-    panels = _panels(trajs)
-    fig = BookFigure(figsize=(4.4 * len(panels) + 0.6, 3.4), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True))
-    for ax, (name, traj) in zip(axes, panels.items()):
-        _draw_states(ax, traj, labels)
-        if name:
-            ax.set_title(name, fontsize=10)
-    axes[0].set_ylabel("state")
-    axes[-1].legend(fontsize=8, loc="upper right")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return fig
+    return _panel_figure(trajs, _draw_states, "state", 3.4, labels, title)
 
 
 def controls_plot(trajs, labels=None, title: str | None = None) -> BookFigure:
     """The controls μ_k, held on [t_k, t_{k+1}) (paper: ``fig:control_ex1``); ``trajs`` as in
     :func:`states_plot`."""
-    panels = _panels(trajs)
-    fig = BookFigure(figsize=(4.4 * len(panels) + 0.6, 3.0), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True))
-    for ax, (name, traj) in zip(axes, panels.items()):
-        _draw_controls(ax, traj, labels)
-        if name:
-            ax.set_title(name, fontsize=10)
-    axes[0].set_ylabel("control")
-    axes[-1].legend(fontsize=8, loc="upper right")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return fig
+    return _panel_figure(trajs, _draw_controls, "control", 3.0, labels, title)
 
 
 def error_plot(errors: Mapping, title: str | None = None,

@@ -14,59 +14,95 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
-from hypothesis import strategies as st
+from hypothesis import event, strategies as st
 
 import fldisc as fd
 
 
 @dataclass(frozen=True)
-class RandomFlatSystem:
+class Conjugate:
+    """A random system with its construction: chains, starts of the chains in z, T, a, b."""
+
+    x: tuple
+    u: tuple
+    chains: tuple
+    starts: tuple
+    T: sp.Matrix
+    a: sp.Matrix
+    b: sp.Matrix
     system: fd.ControlAffineSystem
-    T: sp.ImmutableMatrix
-    outputs: tuple
-    degrees: tuple
+
+    @property
+    def outputs(self) -> tuple:
+        """The linearizing outputs: the first coordinate T_{start_j}(x) of each chain."""
+        return tuple(self.T[s] for s in self.starts)
 
 
-def _monomials(xs, degree):
-    out = [sp.S.One]
-    for d in range(1, degree + 1):
-        out += [sp.Mul(*c) for c in __import__("itertools").combinations_with_replacement(xs, d)]
-    return out
+def polynomial(draw, symbols, degree=2, terms=3, min_terms=0):
+    """A sparse random integer polynomial of degree ≤ ``degree`` in ``symbols``."""
+    monomials = sorted(sp.itermonomials(list(symbols), degree), key=sp.default_sort_key,
+                       reverse=True)                      # shrink towards the quadratic terms
+    ts = draw(st.lists(st.tuples(st.sampled_from([1, -1, 2, -2]), st.sampled_from(monomials)),
+                       min_size=min_terms, max_size=terms))
+    return sp.Add(*[c * mono for c, mono in ts])
+
+
+def invertible_matrix(draw, m):
+    """A random invertible integer m×m matrix: a row permutation of L·U, L unit lower triangular,
+    U upper triangular with a nonzero diagonal (every invertible matrix has this form)."""
+    L, U = sp.eye(m), sp.zeros(m, m)
+    for i in range(m):
+        U[i, i] = draw(st.sampled_from([1, -1, 2, -2, 3]))
+        for j in range(i):
+            L[i, j] = draw(st.integers(-2, 2))
+            U[j, i] = draw(st.integers(-2, 2))
+    perm = draw(st.permutations(range(m)))
+    M = (L * U).extract(list(perm), list(range(m)))
+    assert M.det() != 0
+    return M
+
+
+def brunovsky_matrices(chains):
+    """(A, B) of Brunovsky chains of the given lengths, built here independently of fldisc."""
+    n, m = sum(chains), len(chains)
+    A, B = sp.zeros(n, n), sp.zeros(n, m)
+    row = 0
+    for j, r in enumerate(chains):
+        for k in range(r - 1):
+            A[row + k, row + k + 1] = 1
+        B[row + r - 1, j] = 1
+        row += r
+    return A, B
 
 
 @st.composite
-def polynomial(draw, xs, degree=2, coeff=2, terms=2):
-    """A random integer polynomial in ``xs`` with at most ``terms`` monomials of degree ≤ ``degree``."""
-    if not xs:
-        return sp.S.Zero
-    mons = _monomials(xs, degree)
-    chosen = draw(st.lists(st.sampled_from(mons), max_size=terms, unique=True))
-    return sp.Add(*[draw(st.integers(-coeff, coeff)) * mon for mon in chosen])
-
-
-@st.composite
-def flat_systems(draw, max_n=4, max_m=2):
-    """A :class:`RandomFlatSystem` with n ≤ max_n states and m ≤ max_m inputs."""
-    m = draw(st.integers(1, max_m))
-    degrees = tuple(draw(st.integers(1, 2 if m > 1 else max_n)) for _ in range(m))
-    if sum(degrees) > max_n:
-        degrees = (max_n - m + 1,) + (1,) * (m - 1) if m > 1 else (max_n,)
-    n = sum(degrees)
+def conjugated_brunovsky(draw, max_n=4, min_n=1, terms=2, inputs=(1, 2)):
+    """ẋ = DT(x)⁻¹(A T(x) + B(a(x) + b u)): the Brunovsky system ż = Az + Bv in the coordinates
+    x = T⁻¹(z), under the feedback v = a(x) + b u. T is lower triangular with a constant nonzero
+    integer diagonal, so DT⁻¹ (and the system) is polynomial."""
+    m = draw(st.sampled_from(inputs))
+    n = draw(st.sampled_from(range(max_n, max(m, min_n) - 1, -1)))   # uniform, shrinks to max_n
+    if m == 1:
+        chains = [n]
+    else:
+        r1 = draw(st.integers(1, n - 1))
+        chains = [r1, n - r1]
     x = sp.symbols(f"x1:{n + 1}", real=True)
     u = sp.symbols(f"u1:{m + 1}", real=True)
-    T = []
-    for i in range(n):
-        a = draw(st.sampled_from([-2, -1, 1, 2]))
-        T.append(a * x[i] + draw(polynomial(x[:i])))
-    T = sp.Matrix(T)
-    A, B = fd.brunovsky(degrees)
-    drift = sp.Matrix([draw(polynomial(x, terms=2)) for _ in range(m)])
-    b = draw(st.sampled_from([sp.eye(m), -2 * sp.eye(m)] + (
-        [sp.Matrix([[1, 1], [0, 1]]), sp.Matrix([[0, 1], [1, 0]])] if m == 2 else [])))
-    DTinv = T.jacobian(x).inv()
-    f = (DTinv * (A * T + B * drift)).applyfunc(sp.expand)
-    g = (DTinv * B * b).applyfunc(sp.expand)
-    starts = [sum(degrees[:j]) for j in range(m)]
-    system = fd.ControlAffineSystem(x=x, f=f, g=g, u=u, name=f"random flat system {list(degrees)}")
-    return RandomFlatSystem(system, sp.ImmutableMatrix(T), tuple(T[s] for s in starts), degrees)
+    diag = [draw(st.sampled_from([1, -1, 2, -2, 3, -3])) for _ in range(n)]
+    T = sp.Matrix([diag[i] * x[i] + polynomial(draw, x[:i], terms=terms, min_terms=int(i > 0))
+                   for i in range(n)])
+    a = sp.Matrix([polynomial(draw, x, terms=terms, min_terms=1) for _ in range(m)])
+    b = invertible_matrix(draw, m)
+    A, B = brunovsky_matrices(chains)
+    DT_inv = T.jacobian(x).inv().applyfunc(sp.expand)
+    assert all(sp.denom(sp.together(e)).is_number for e in DT_inv)   # polynomial, as claimed
+    f = (DT_inv * (A * T + B * a)).applyfunc(sp.expand)
+    g = (DT_inv * B * b).applyfunc(sp.expand)
+    starts = [0] + list(np.cumsum(chains[:-1]))
+    system = fd.ControlAffineSystem(x=x, f=f, g=g, u=u, name=f"random chains {chains}")
+    degree = max(sp.Poly(e, *x).total_degree() for e in list(f) + list(g))
+    event(f"chains {tuple(chains)}, degree of (f, g) {'≥ 3' if degree >= 3 else degree}")
+    return Conjugate(x, u, tuple(chains), tuple(int(s) for s in starts), T, a, b, system)

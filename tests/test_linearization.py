@@ -5,7 +5,6 @@ that are feedback equivalent to Brunovsky chains by construction (so the answer 
 on random systems whose G_0 is not involutive by construction.
 """
 
-from collections import namedtuple
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ import sympy as sp
 from hypothesis import event, given, settings, strategies as st
 
 import fldisc as fd
+from strategies import brunovsky_matrices, conjugated_brunovsky, invertible_matrix, polynomial
 from fldisc.errors import (ConvergenceError, DimensionError, ForeignSymbolError, NotSympyError,
                            RelativeDegreeError, SingularDecouplingError, SingularPointError)
 
@@ -401,76 +401,6 @@ def test_at_a_point_on_the_singular_set(paper):
 
 # --- property-based: random systems feedback equivalent to Brunovsky chains -----------------------
 
-Conjugate = namedtuple("Conjugate", "x u chains starts T a b system")
-
-
-def _poly(draw, symbols, degree=2, terms=3, min_terms=0):
-    """A sparse random integer polynomial of degree ≤ ``degree`` in ``symbols``."""
-    monomials = sorted(sp.itermonomials(list(symbols), degree), key=sp.default_sort_key,
-                       reverse=True)                      # shrink towards the quadratic terms
-    ts = draw(st.lists(st.tuples(st.sampled_from([1, -1, 2, -2]), st.sampled_from(monomials)),
-                       min_size=min_terms, max_size=terms))
-    return sp.Add(*[c * mono for c, mono in ts])
-
-
-def _invertible(draw, m):
-    """A random invertible integer m×m matrix: a row permutation of L·U, L unit lower triangular,
-    U upper triangular with a nonzero diagonal (every invertible matrix has this form)."""
-    L, U = sp.eye(m), sp.zeros(m, m)
-    for i in range(m):
-        U[i, i] = draw(st.sampled_from([1, -1, 2, -2, 3]))
-        for j in range(i):
-            L[i, j] = draw(st.integers(-2, 2))
-            U[j, i] = draw(st.integers(-2, 2))
-    perm = draw(st.permutations(range(m)))
-    M = (L * U).extract(list(perm), list(range(m)))
-    assert M.det() != 0
-    return M
-
-
-def _brunovsky(chains):
-    n, m = sum(chains), len(chains)
-    A, B = sp.zeros(n, n), sp.zeros(n, m)
-    row = 0
-    for j, r in enumerate(chains):
-        for k in range(r - 1):
-            A[row + k, row + k + 1] = 1
-        B[row + r - 1, j] = 1
-        row += r
-    return A, B
-
-
-@st.composite
-def conjugated_brunovsky(draw, max_n=4, min_n=1, terms=2, inputs=(1, 2)):
-    """ẋ = DT(x)⁻¹(A T(x) + B(a(x) + b u)): the Brunovsky system ż = Az + Bv in the coordinates
-    x = T⁻¹(z), under the feedback v = a(x) + b u. T is lower triangular with a constant nonzero
-    integer diagonal, so DT⁻¹ (and the system) is polynomial."""
-    m = draw(st.sampled_from(inputs))
-    n = draw(st.sampled_from(range(max_n, max(m, min_n) - 1, -1)))   # uniform, shrinks to max_n
-    if m == 1:
-        chains = [n]
-    else:
-        r1 = draw(st.integers(1, n - 1))
-        chains = [r1, n - r1]
-    x = sp.symbols(f"x1:{n + 1}", real=True)
-    u = sp.symbols(f"u1:{m + 1}", real=True)
-    diag = [draw(st.sampled_from([1, -1, 2, -2, 3, -3])) for _ in range(n)]
-    T = sp.Matrix([diag[i] * x[i] + _poly(draw, x[:i], terms=terms, min_terms=int(i > 0))
-                   for i in range(n)])
-    a = sp.Matrix([_poly(draw, x, terms=terms, min_terms=1) for _ in range(m)])
-    b = _invertible(draw, m)
-    A, B = _brunovsky(chains)
-    DT_inv = T.jacobian(x).inv().applyfunc(sp.expand)
-    assert all(sp.denom(sp.together(e)).is_number for e in DT_inv)   # polynomial, as claimed
-    f = (DT_inv * (A * T + B * a)).applyfunc(sp.expand)
-    g = (DT_inv * B * b).applyfunc(sp.expand)
-    starts = [0] + list(np.cumsum(chains[:-1]))
-    system = fd.ControlAffineSystem(x=x, f=f, g=g, u=u, name=f"random chains {chains}")
-    degree = max(sp.Poly(e, *x).total_degree() for e in list(f) + list(g))
-    event(f"chains {tuple(chains)}, degree of (f, g) {'≥ 3' if degree >= 3 else degree}")
-    return Conjugate(x, u, tuple(chains), tuple(int(s) for s in starts), T, a, b, system)
-
-
 # The example counts follow the loaded hypothesis profile (tests/conftest.py): the static test
 # (brackets up to ad^{n−1}) is the expensive one; linearizing by outputs is cheap, so it gets more.
 _SLOW = settings(max_examples=settings.default.max_examples)
@@ -506,7 +436,7 @@ def test_random_linearizable_systems_are_linearized_by_their_outputs(c):
     ys = [c.T[s] for s in c.starts]
     lin = fd.linearize_by_outputs(c.system, ys)
     assert lin.relative_degrees == c.chains
-    A, B = _brunovsky(c.chains)
+    A, B = brunovsky_matrices(c.chains)
     assert lin.A == A and lin.B == B
     # Φ recovers T, Γ = b, and the feedback inverts v = a(x) + b u
     assert zero(lin.phi - c.T)
@@ -537,8 +467,8 @@ def contact_systems(draw):
     coordinates x = Pξ for a random invertible integer matrix P."""
     xi = sp.symbols("xi1:4", real=True)
     x = sp.symbols("x1:4", real=True)
-    P = _invertible(draw, 3)
-    f = sp.Matrix([_poly(draw, xi, terms=3) for _ in range(3)])
+    P = invertible_matrix(draw, 3)
+    f = sp.Matrix([polynomial(draw, xi, terms=3) for _ in range(3)])
     g = sp.Matrix([[1, 0], [0, 1], [0, xi[0]]])
     back = dict(zip(xi, P.inv() * sp.Matrix(x)))
     F = (P * f).subs(back).applyfunc(sp.expand)

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 
 import fldisc as fd
 from fldisc.errors import InvalidInputError, NotADiscretizationMapError
-from strategies import flat_systems
+from strategies import conjugated_brunovsky
 
 MAPS = {
     "forward": fd.forward_euler_map,
@@ -103,7 +103,7 @@ def test_induced_scheme_refuses_a_bad_map(paper):
 
 
 @settings(max_examples=8)
-@given(flat_systems(max_n=3))
+@given(conjugated_brunovsky(max_n=3))
 def test_lifted_maps_are_discretization_maps_on_random_systems(r):
     lin = fd.linearize_by_outputs(r.system, r.outputs)
     for make in MAPS.values():

@@ -9,7 +9,7 @@ from hypothesis import assume, given, settings
 import fldisc as fd
 from fldisc.errors import InvalidInputError
 from fldisc.simulate import local_error, observed_order
-from strategies import flat_systems
+from strategies import conjugated_brunovsky
 
 h = sp.Symbol("h", positive=True)
 ORDERS = {"forward": (fd.forward_euler_map, 1), "backward": (fd.backward_euler_map, 1),
@@ -39,7 +39,7 @@ def test_observed_order_fits_a_slope():
 
 
 @settings(max_examples=5)
-@given(flat_systems(max_n=3))
+@given(conjugated_brunovsky(max_n=3))
 def test_orders_on_random_systems(r):
     lin = fd.linearize_by_outputs(r.system, r.outputs)
     x0 = np.full(r.system.n, 0.2)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 
 import fldisc as fd
 from fldisc.errors import (ConvergenceError, InvalidInputError, SingularPointError, StepSizeError)
-from strategies import flat_systems
+from strategies import conjugated_brunovsky
 
 h = sp.Symbol("h", positive=True)
 MAPS = {
@@ -171,7 +171,7 @@ def test_fl_discretization_needs_a_theta_map_and_its_own_linearization(paper):
 
 
 @settings(max_examples=6)
-@given(flat_systems(max_n=3))
+@given(conjugated_brunovsky(max_n=3))
 def test_certificate_on_random_systems(r):
     lin = fd.linearize_by_outputs(r.system, r.outputs)
     for name, make in MAPS.items():
@@ -180,7 +180,7 @@ def test_certificate_on_random_systems(r):
 
 
 @settings(max_examples=6)
-@given(flat_systems(max_n=3))
+@given(conjugated_brunovsky(max_n=3))
 def test_implicit_step_agrees_with_the_explicit_form(r):
     """Where the scheme has a closed form (forward map), Newton on Φ gives the same step."""
     lin = fd.linearize_by_outputs(r.system, r.outputs)
