@@ -238,18 +238,24 @@ def _inverse_expr(lin: Linearization, at: tuple):
     sols = sp.solve(eqs, list(s.x), dict=True)
     if not sols:
         return None
-    point = dict(zip(s.x, at))
-    z0 = dict(zip(lin.z, lin.phi.subs(point)))
+    # A closed form may have a removable singularity at ``at`` (Example 1: a 0/0 at z4 = 0), so
+    # the branch is also tried at nearby points; it must map Φ(p) back to p.
+    probes = [tuple(at)] + [tuple(a + sp.Rational(k, 1000) for a in at) for k in (1, -1, 3)]
     for sol in sols:
         if set(sol) != set(s.x):
             continue
         cand = sp.ImmutableMatrix([sol[xi] for xi in s.x])
-        try:
-            back = [complex(sp.N(c.subs(z0))) for c in cand]
-        except (TypeError, ZeroDivisionError):
-            continue
-        if all(abs(b - float(a)) < 1e-9 for b, a in zip(back, at)):
-            return cand
+        for p in probes:
+            z0 = dict(zip(lin.z, lin.phi.subs(dict(zip(s.x, p)))))
+            try:
+                back = [complex(sp.N(c.subs(z0))) for c in cand]
+            except (TypeError, ZeroDivisionError):
+                continue
+            if not all(np.isfinite(b) for b in back):
+                continue
+            if all(abs(b - complex(a)) < 1e-9 for b, a in zip(back, p)):
+                return cand
+            break  # finite but elsewhere: another branch
     raise SingularPointError(f"{s.name}: no branch of the closed-form Φ⁻¹ passes through {at}")
 
 

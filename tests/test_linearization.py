@@ -491,3 +491,14 @@ def test_random_non_involutive_g0_fails_with_witness(sp_):
     # and it is outside G_0 everywhere: det[g1, g2, P e3] = det P ≠ 0 in x-coordinates
     assert sp.simplify(sp.Matrix.hstack(s.g, P[:, 2]).det()) != 0
     assert len(v.steps) == 1 and v.steps[0]["rank"] == 2
+
+
+def test_inverse_expr_at_a_removable_singularity_of_the_closed_form(paper):
+    """At x4 = 0 the closed-form w-component is 0/0, but the point is regular: the branch is
+    still the one through it (checked at nearby points)."""
+    at = [0.5, 0.2, 0.1, 0.0, 0.3]
+    lin = paper.linearization
+    inv = lin.inverse_expr(at)
+    near = [0.5, 0.2, 0.1, 0.01, 0.3]
+    z = dict(zip(lin.z, lin.phi.subs(dict(zip(paper.extended.x, near)))))
+    assert all(abs(float(c.subs(z)) - p) < 1e-9 for c, p in zip(inv, near))
