@@ -9,5 +9,7 @@ chapters:
   - file: book/02_discretization_maps
   - file: book/03_main_theorem
   - file: book/04_example_scheme
+  - file: book/05_grizzle_test
   - file: book/06_simulation
+  - file: book/errata
   - file: book/bibliography

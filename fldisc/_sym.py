@@ -104,11 +104,13 @@ def residual_is_zero(mat: sp.MatrixBase) -> tuple[bool, sp.Matrix]:
 
 
 def random_rational_points(symbols: Sequence[sp.Symbol], count: int, seed: int = 0) -> list[dict]:
-    """``count`` reproducible random points with small rational coordinates (denominators ≤ 13)."""
+    """``count`` reproducible random points with small rational coordinates (denominators ≤ 13);
+    symbols declared positive (a step h) get positive values."""
     rng = random.Random(seed)
     pts = []
     for _ in range(count):
-        pts.append({s: sp.Rational(rng.randint(-97, 97), rng.randint(7, 13)) for s in symbols})
+        pts.append({s: sp.Rational(rng.randint(1 if s.is_positive else -97, 97), rng.randint(7, 13))
+                    for s in symbols})
     return pts
 
 
