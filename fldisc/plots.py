@@ -5,11 +5,13 @@ through ``matplotlib.pyplot``, so no global figure state is created or left behi
 are of the class :class:`BookFigure`, which renders itself as PNG in Jupyter (and hence in the
 built book) when it is the value of a cell, without ``%matplotlib inline``.
 
+- :func:`sign_regions_plot`: where a scalar function (a factor of the singular set) is positive,
+  negative or zero, in a plane of two coordinates with the others fixed;
 - :func:`order_plot`: local (or global) error against the step size, log–log, with the fitted
-  slope of each curve in its legend entry and dashed reference slopes.
-
-The simulation figures of the paper (``fig:state_ex1``, ``fig:control_ex1``, ``fig:error_ex1``)
-belong here too, next to :func:`order_plot`.
+  slope of each curve in its legend entry and dashed reference slopes;
+- the simulation figures of the paper (``fig:state_ex1``, ``fig:control_ex1``,
+  ``fig:error_ex1``): :func:`states_plot`, :func:`controls_plot`, :func:`error_plot`, their small
+  multiples over h, the explorer's figure and the eigenvalues of the discrete loop.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
+from .errors import InvalidInputError
 from .simulate import observed_order
 
 #: Resolution of the PNG a figure shows in a notebook.
@@ -34,6 +37,35 @@ class BookFigure(Figure):
         buf = io.BytesIO()
         self.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
         return buf.getvalue()
+
+
+def sign_regions_plot(expr, xrange, yrange, fixed=None, points=None, title: str | None = None,
+                      resolution: int = 401) -> BookFigure:
+    """The sign of the scalar sympy expression ``expr`` over a plane: green where it is positive,
+    red where it is negative, and its zero set as a black line.
+
+    ``xrange`` and ``yrange`` are (symbol, low, high); ``fixed`` maps the other symbols of
+    ``expr`` to values; ``points`` maps a legend label to an (x, y) pair to mark.
+    """
+    import sympy as sp
+
+    (xs, x0, x1), (ys, y0, y1) = xrange, yrange
+    expr = sp.sympify(expr).subs(fixed or {})
+    if expr.free_symbols - {xs, ys}:
+        raise InvalidInputError(f"sign_regions_plot: fix the symbols {expr.free_symbols - {xs, ys}}")
+    X, Y = np.meshgrid(np.linspace(x0, x1, resolution), np.linspace(y0, y1, resolution))
+    D = np.broadcast_to(sp.lambdify((xs, ys), expr, "numpy")(X, Y), X.shape)
+    big = float(np.max(np.abs(D))) + 1.0
+    fig = BookFigure(figsize=(6, 4), layout="constrained")
+    ax = fig.subplots()
+    ax.contourf(X, Y, D, levels=[-big, 0, big], colors=["#f6d5d5", "#d8ecd8"])
+    ax.contour(X, Y, D, levels=[0], colors="k")
+    for k, (label, (px, py)) in enumerate((points or {}).items()):
+        ax.plot([px], [py], "os"[k % 2], color=f"C{3 * k}", label=label)
+    ax.set(xlabel=f"${sp.latex(xs)}$", ylabel=f"${sp.latex(ys)}$", title=title)
+    if points:
+        ax.legend(loc="upper left")
+    return fig
 
 
 def _panel(ax, results: Mapping, ref_slopes: Sequence[float], colors: dict) -> None:
