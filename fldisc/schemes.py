@@ -131,13 +131,14 @@ class DiscreteSystem:
             return self.h_value
         return check_step(h, self.name)[1]
 
-    def solve_step(self, x, u, h=None, params=()) -> np.ndarray:
+    def solve_step(self, x, u, h=None, params=(), start=None) -> np.ndarray:
         """All unknowns (x_{k+1}, y) of one step, by Newton's method on the residual (analytic
-        Jacobian, explicit-Euler start). Raises ConvergenceError naming the point."""
+        Jacobian; from ``start``, by default the explicit-Euler guess). Raises ConvergenceError
+        naming the point."""
         hv = self._h(h)
         x, u = np.asarray(x, float), np.asarray(u, float)
         res, jac, guess = self._newton_funs
-        w = guess(x, u, (hv,), params)[:, 0]
+        w = guess(x, u, (hv,), params)[:, 0] if start is None else np.array(start, dtype=float)
         scale = 1.0 + float(np.max(np.abs(x)))
         for _ in range(self.maxiter):
             r = res(w, x, u, (hv,), params)[:, 0]

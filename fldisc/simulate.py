@@ -984,21 +984,11 @@ def _state_check(ctx: _Ctx, k: int, xi, r: int) -> Failure | None:
 
 def _solve_from(dsys: DiscreteSystem, xi, mu, h, params, start) -> np.ndarray | None:
     """Newton on the scheme's residual from the given start of the unknowns (None if it fails)."""
-    res, jac, _ = dsys._newton_funs
-    w = np.array(start, dtype=float)
-    scale = 1.0 + float(np.max(np.abs(xi)))
-    with np.errstate(all="ignore"):
-        for _ in range(dsys.maxiter):
-            r = res(w, xi, mu, (h,), params)[:, 0]
-            if not np.all(np.isfinite(r)):
-                return None
-            if np.max(np.abs(r)) <= 1e-13 * scale:
-                return w
-            try:
-                w = w - np.linalg.solve(jac(w, xi, mu, (h,), params), r)
-            except np.linalg.LinAlgError:
-                return None
-    return None
+    try:
+        with np.errstate(all="ignore"):
+            return dsys.solve_step(xi, mu, h=h, params=params, start=start)
+    except (ConvergenceError, SingularPointError):
+        return None
 
 
 def _restarts(ctx: _Ctx, xi: np.ndarray, r: int, base=None):

@@ -193,3 +193,13 @@ def test_implicit_step_agrees_with_the_explicit_form(r):
     newton = scheme.step(xi, mu, h=0.01)
     assert np.allclose(fun(xi, mu, (0.01,), ())[:, 0], newton, atol=1e-11, rtol=0)
     assert math.isfinite(float(np.max(np.abs(newton))))
+
+
+def test_newton_from_a_given_start_finds_the_other_root():
+    """Backward Euler for dx/dt = x² from x = 1 with h = 0.1 has two roots, (1 ± √0.6)/0.2."""
+    x, u = sp.symbols("x u", real=True)
+    s = fd.ControlAffineSystem([x], [x**2], [[1]], [u], name="quadratic")
+    scheme = fd.induced_scheme(s, fd.backward_euler_map(), 0.1)
+    near, far = (1 - math.sqrt(0.6)) / 0.2, (1 + math.sqrt(0.6)) / 0.2
+    assert scheme.step([1.0], [0.0])[0] == pytest.approx(near, abs=1e-12)
+    assert scheme.solve_step([1.0], [0.0], start=[9.0])[0] == pytest.approx(far, abs=1e-12)
