@@ -126,3 +126,20 @@ def test_linear_case_is_the_kalman_test(pair):
     for step in v.steps:
         if step.D_next or step.dim_D_next:
             assert step.dim_D_next == kalman[step.i]
+
+
+def test_a_linear_chain_in_curved_coordinates_needs_a_section_and_passes():
+    """x⁺ = T(L(T⁻¹(x), u)) with L a linear chain and T(x) = (x1 + x3², x2, x3): the pushed
+    spans vary from point to point (D₁ = span{(2x3, 0, 1)}), so they are carried to X through a
+    section of F, and the test must still find the system linearizable."""
+    x1, x2, x3, u = sp.symbols("x1 x2 x3 u", real=True)
+    Tinv = sp.Matrix([x1 - x3**2, x2, x3])
+    L = sp.Matrix([Tinv[0] + h * Tinv[1], Tinv[1] + h * Tinv[2], Tinv[2] + h * u])
+    F = sp.Matrix([L[0] + L[2]**2, L[1], L[2]]).applyfunc(sp.expand)
+    s = fd.ControlAffineSystem([x1, x2, x3], [0, 0, 0], [[0], [0], [1]], [u], name="chain")
+    v = fd.grizzle_test(fd.DiscreteSystem(s, h, F=F, name="curved chain"), at=[0.1, 0.2, 0.3])
+    assert v, v.reason
+    assert [st.dim_D_next for st in v.steps] == [1, 2, 3]
+    assert "section" in v.steps[0].section
+    d1 = v.steps[0].D_next[0]
+    assert sp.simplify(d1[0] - 2 * x3 * d1[2]) == 0 and d1[1] == 0  # parallel to (2x3, 0, 1)
