@@ -92,11 +92,6 @@ def simplify_zero(expr) -> sp.Expr:
     return r
 
 
-def is_zero(expr) -> bool:
-    """True iff ``expr`` simplifies to zero."""
-    return simplify_zero(expr) == 0
-
-
 def residual_is_zero(mat: sp.MatrixBase) -> tuple[bool, sp.Matrix]:
     """Simplify every entry of ``mat``; return (all zero, simplified matrix)."""
     out = sp.Matrix(mat).applyfunc(simplify_zero)
@@ -141,8 +136,8 @@ def generic_rank(mat: sp.MatrixBase, symbols: Sequence[sp.Symbol], count: int = 
     return max(rank_at(mat, p) for p in random_rational_points(free, count, seed))
 
 
-def to_float_point(symbols: Sequence[sp.Symbol], values) -> dict:
-    """A substitution dict {symbol: value} from a sequence of values (sympified)."""
+def as_point(symbols: Sequence[sp.Symbol], values) -> dict:
+    """A substitution dict {symbol: value} from a sequence of values (floats made rational)."""
     values = list(values)
     if len(values) != len(symbols):
         raise DimensionError(f"point has {len(values)} coordinates, expected {len(symbols)} ({symbols})")
@@ -177,19 +172,6 @@ def rref_rows(M: sp.MatrixBase) -> list[sp.Matrix]:
     R, pivots = dM.rref(method="GJ_dense")
     R = R.to_Matrix()
     return [R.row(i) for i in range(len(pivots))]
-
-
-def symbolic_rank(M: sp.MatrixBase) -> int | None:
-    """The rank of M over the field of rational functions of its symbols (exact), or None when
-    its entries are not rational functions (then only generic ranks at points are available)."""
-    from sympy.polys.matrices import DomainMatrix
-
-    if M.rows == 0 or M.cols == 0:
-        return 0
-    dM = DomainMatrix.from_Matrix(sp.Matrix(M))
-    if dM.domain.is_EX or dM.domain.is_EXRAW:
-        return None
-    return dM.to_field().rank()
 
 
 def exact_bracket_closure(fields: Sequence[sp.MatrixBase], x: Sequence[sp.Symbol]):

@@ -9,7 +9,7 @@ import numpy as np
 import sympy as sp
 
 from .linearization import FeedbackLaw, Linearization, linearize_by_outputs
-from .systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
+from .systems import ControlAffineSystem, DynamicCompensator, extend
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import sympy as sp
 
-from ._sym import GENERIC_POINTS, exact_bracket_closure, generic_rank, rank_at, to_float_point
+from ._sym import GENERIC_POINTS, exact_bracket_closure, generic_rank, rank_at, as_point
 from .errors import DimensionError, NotSympyError
 from .verdict import Verdict
 
@@ -110,7 +110,7 @@ class Distribution:
     def rank_at(self, point) -> int:
         """Rank at ``point`` (a dict, or a sequence of coordinate values for x)."""
         if not isinstance(point, dict):
-            point = to_float_point(self.x, point)
+            point = as_point(self.x, point)
         return rank_at(self.matrix, point)
 
     def contains(self, v) -> bool:

@@ -22,13 +22,13 @@ several random points) and are confirmed at the operating point when one is give
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import sympy as sp
 
 from ._sym import GENERIC_POINTS, generic_rank, random_rational_points, rank_at, rref_rows, solve_rational
 from .errors import InvalidInputError, UndecidedError
-from .geometry import Distribution, lie_bracket
+from .geometry import Distribution
 from .schemes import DiscreteSystem
 from .verdict import Verdict
 
@@ -48,7 +48,6 @@ class GrizzleStep:
     D_next: tuple = ()
     dim_D_next: int = 0
     section: str = ""
-    notes: list = field(default_factory=list)
 
 
 def _chart_form(dsys: DiscreteSystem):

@@ -17,8 +17,8 @@ from functools import cached_property, lru_cache
 import numpy as np
 import sympy as sp
 
-from ._sym import (GENERIC_POINTS, as_matrix, check_symbols, generic_rank, rank_at, residual_is_zero,
-                   to_float_point)
+from ._sym import (GENERIC_POINTS, as_matrix, check_symbols, generic_rank, residual_is_zero,
+                   as_point)
 from .errors import (ConvergenceError, DimensionError, RelativeDegreeError, SingularDecouplingError,
                      SingularPointError)
 from .geometry import Distribution, ad, jacobian, lie_derivative
@@ -38,7 +38,7 @@ def static_fl_test(system: ControlAffineSystem, at=None) -> Verdict:
     its G_i.
     """
     x, n = system.x, system.n
-    point = None if at is None else to_float_point(x, at)
+    point = None if at is None else as_point(x, at)
     where = "generically" if point is None else f"near {tuple(point.values())}"
     last = [system.g_column(k) for k in range(system.m)]  # ad_f^i g_k, updated in place
     fields = list(last)
@@ -152,9 +152,6 @@ class Linearization:
                        witness=sp.ImmutableMatrix(res), steps=(("residual", sp.ImmutableMatrix(res)),))
 
     # --- numeric side -------------------------------------------------------------------------
-    def _args(self):
-        return (self.system.x, self.system.params)
-
     @cached_property
     def _phi_fun(self):
         return compile_matrix(self.phi, self.system.x, self.system.params)

@@ -177,7 +177,6 @@ class DiscreteSystem:
 
 def euler_discretization(system: ControlAffineSystem, h) -> DiscreteSystem:
     """x_{k+1} = x_k + h(f(x_k) + g(x_k)u_k) (paper: ``uni_dis_eul``)."""
-    hs, _ = check_step(h, "euler_discretization")
     F = sp.Matrix(system.x) + H * system.rhs
     return DiscreteSystem(system, h, F=F.applyfunc(sp.expand), name=f"Euler scheme of {system.name}")
 
@@ -193,7 +192,7 @@ def _images_on_field(system, R: DiscretizationMap, y):
     return P1, P2, R.chart(sp.Matrix(y))
 
 
-def _induced_parts(system, R, name):
+def _induced_parts(system, R):
     """The residual, unknowns and explicit form of the scheme R induces on ``system``."""
     x = sp.Matrix(system.x)
     xn = _next_symbols(system.x, "_next")
@@ -217,7 +216,7 @@ def induced_scheme(system: ControlAffineSystem, R: DiscretizationMap, h) -> Disc
     discretization map (checked; NotADiscretizationMapError names the failing axiom)."""
     require_discretization_map(R, system.n)
     name = f"scheme of {system.name} induced by the {R.name}"
-    parts = _induced_parts(system, R, name)
+    parts = _induced_parts(system, R)
     parts.pop("target", None)
     guess = None
     if parts["aux"]:
@@ -247,10 +246,10 @@ class FLScheme(DiscreteSystem):
     :meth:`certificate` with ``feedback="paper"``).
     """
 
-    def __init__(self, system, lin, R: AffineMap, h, parts, name):
+    def __init__(self, system, lin, R: AffineMap, lifted: LiftedMap, h, parts, name):
         self.linearization = lin
         self.inner_map = R
-        self.lifted_map = lift_map(R, lin)
+        self.lifted_map = lifted
         self._target = parts.pop("target", None)
         guess = None
         if parts["aux"]:
@@ -334,15 +333,14 @@ class FLScheme(DiscreteSystem):
         (ours, ``"paper"`` for μ_k = α(ξ_k) + β(ξ_k)v_k, or a callable (ξ, v) → μ), and
         Φ(ξ_{k+1}) is compared with A_h Φ(ξ_k) + B_h v_k; it must agree to 1e-12 (relative).
         """
-        lin, steps = self.linearization, []
+        steps = []
+        which, law = self._certificate_law(feedback)
         symbolic_ok = True
         if feedback is None:
             symbolic_ok, sym_steps = self._symbolic_certificate()
             steps += sym_steps
-        num_ok, worst, worst_point = self._numeric_certificate(at, feedback, samples, h_value, seed, radius)
+        num_ok, worst, worst_point = self._numeric_certificate(at, law, samples, h_value, seed, radius)
         steps.append(("numeric: max relative |Φ(ξ⁺) − (A_h z + B_h v)|", worst))
-        which = {None: "μ = α(y_k) + β(y_k)v_k", "paper": "the paper's μ = α(ξ_k) + β(ξ_k)v_k"}.get(
-            feedback if not callable(feedback) else None, "the given feedback")
         if symbolic_ok and num_ok:
             how = "symbolically and " if feedback is None else ""
             return Verdict(True, f"{self.name}: with {which}, z_(k+1) = A_h z_k + B_h v_k holds {how}"
@@ -351,9 +349,19 @@ class FLScheme(DiscreteSystem):
         return Verdict(False, f"{self.name}: with {which}, z_(k+1) ≠ A_h z_k + B_h v_k "
                               f"(max relative residual {worst:.1e})", witness=worst_point, steps=tuple(steps))
 
+    def _certificate_law(self, feedback):
+        """(label, law (ξ, v, h) ↦ μ) for the feedback a certificate is asked to check."""
+        if feedback is None:
+            return "μ = α(y_k) + β(y_k)v_k", lambda xi, v, h: self.feedback(xi, v, h=h)
+        if isinstance(feedback, str) and feedback == "paper":
+            return "the paper's μ = α(ξ_k) + β(ξ_k)v_k", lambda xi, v, h: self.paper_feedback(xi, v)
+        if callable(feedback):
+            return "the given feedback", lambda xi, v, h: feedback(xi, v)
+        raise InvalidInputError(f"{self.name}: feedback must be None, 'paper' or a callable (ξ, v) → μ, "
+                                f"got {feedback!r}")
+
     def _symbolic_certificate(self):
         lin, R, system = self.linearization, self.inner_map, self.system
-        y = sp.Matrix(system.x)
         mu = lin.feedback
         X = system.f + system.g * mu
         zeta = lin.phi
@@ -372,21 +380,17 @@ class FLScheme(DiscreteSystem):
                  ("symbolic: z_(k+1) − (A_h z_k + B_h v_k) after eliminating ζ", r3)]
         return ok1 and ok2 and ok3, steps
 
-    def _numeric_certificate(self, at, feedback, samples, h_value, seed, radius):
+    def _numeric_certificate(self, at, law, samples, h_value, seed, radius):
         lin = self.linearization
         rng = np.random.default_rng(seed)
         center = np.zeros(self.n) if at is None else np.asarray(at, float)
         hv = h_value or self.h_value or 1e-2
         Ah, Bh = (np.array(M.subs(H, hv), dtype=float) for M in self.linear_form)
-        law = {None: self.feedback, "paper": lambda xi, v: self.paper_feedback(xi, v)}.get(
-            feedback if not callable(feedback) else None, feedback)
-        if feedback is None:
-            law = lambda xi, v: self.feedback(xi, v, h=hv)  # noqa: E731
         worst, worst_point = 0.0, None
         for _ in range(samples):
             xi = center + radius * rng.standard_normal(self.n)
             v = rng.standard_normal(self.m)
-            mu = law(xi, v)
+            mu = law(xi, v, hv)
             xn = self.step(xi, mu, h=hv)
             z, zn = lin.phi_numeric(xi), lin.phi_numeric(xn)
             err = float(np.max(np.abs(zn - (Ah @ z + Bh @ v))) / (1 + np.max(np.abs(zn))))
@@ -414,5 +418,4 @@ def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h)
     require_discretization_map(R, system.n)
     lifted = lift_map(R, lin)
     name = f"FL scheme of {system.name} ({R.name} lifted through Φ)"
-    parts = _induced_parts(system, lifted, name)
-    return FLScheme(system, lin, R, h, parts, name)
+    return FLScheme(system, lin, R, lifted, h, _induced_parts(system, lifted), name)

@@ -9,7 +9,7 @@ on random systems whose G_0 is not involutive by construction.
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import event, given, settings, strategies as st
+from hypothesis import given, settings, strategies as st
 
 import fldisc as fd
 from strategies import brunovsky_matrices, conjugated_brunovsky, invertible_matrix, polynomial

@@ -1,7 +1,6 @@
 """Figures: they are built without pyplot and refuse under-specified input."""
 
 import pytest
-import sympy as sp
 
 pytest.importorskip("matplotlib")
 

@@ -203,3 +203,11 @@ def test_newton_from_a_given_start_finds_the_other_root():
     near, far = (1 - math.sqrt(0.6)) / 0.2, (1 + math.sqrt(0.6)) / 0.2
     assert scheme.step([1.0], [0.0])[0] == pytest.approx(near, abs=1e-12)
     assert scheme.solve_step([1.0], [0.0], start=[9.0])[0] == pytest.approx(far, abs=1e-12)
+
+
+def test_certificate_with_a_given_feedback_is_labelled_as_such(paper):
+    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.midpoint_map(), h)
+    ours = scheme.certificate(at=paper.x0, feedback=lambda xi, v: scheme.feedback(xi, v, h=1e-2))
+    assert ours and "the given feedback" in ours.reason and "symbolically" not in ours.reason
+    with pytest.raises(InvalidInputError, match="feedback must be"):
+        scheme.certificate(feedback="ours")
