@@ -51,7 +51,9 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None) -> Verdict
     """Whether ``system`` is locally static feedback linearizable (generically, or near ``at``).
 
     Conditions (Jakubczyk & Respondek 1980; Hunt, Su & Meyer 1983): each G_i has constant rank,
-    G_{n−1} has rank n, and G_i is involutive for i ≤ n − 2.
+    G_{n−1} has rank n, and G_i is involutive for i ≤ n − 2. Once some G_i has rank n, every
+    G_j with j ≥ i is the whole tangent space (involutive, of constant rank n): no further
+    brackets are computed, and the steps j > i repeat the fields of G_i.
 
     Parameters
     ----------
@@ -97,7 +99,12 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None) -> Verdict
     last = [sp.ImmutableMatrix(g[:, k]) for k in range(system.m)]  # ad_f^i g_k
     fields = list(last)
     steps = []
+    full = None  # the first i with rank G_i = n: every G_j, j ≥ i, is then TX
     for i in range(n):
+        if full is not None:  # G_j ⊇ G_full = TX: rank n and involutive, no bracket needed
+            steps.append({"i": i, "fields": steps[full]["fields"], "rank": n,
+                          **({"involutive": Verdict(True, f"G_{i} ⊇ G_{full} = TX (rank n)")} if i <= n - 2 else {})})
+            continue
         if i > 0:
             last = [sp.ImmutableMatrix(ad(f, gk, x)) for gk in last]
             fields += last
@@ -113,6 +120,11 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None) -> Verdict
                 return Verdict(False, f"G_{i} has generic rank {rank} but rank {r_op} at "
                                       f"{tuple(point.values())}: its rank is not constant there",
                                witness=("rank drop", i, point), steps=tuple(steps))
+        if rank == n:
+            full = i
+            if i <= n - 2:
+                step["involutive"] = Verdict(True, f"G_{i} = TX (rank n)")
+            continue
         if i <= n - 2:
             inv = G.is_involutive()
             step["involutive"] = inv
