@@ -40,7 +40,7 @@ def lander(g: float = 1.6, H: float = 10.0) -> Example:
     plant = ControlAffineSystem(x=[h, v], f=[v, -gs], g=[[0], [sp.exp(-h / Hs)]], u=[u], params=[gs, Hs],
                                 name="lander")
     return make_example("lander", plant, None, plant, (h,), {gs: g, Hs: H}, [2.0, -0.5], h=0.01, T=5.0,
-                        poles=[-1.0, -2.0], reference="isidori1995nonlinear",
+                        poles=[-1.0, -2.0], reference="isidori1995",
                         description="vertical lander; its altitude is a state named h")
 
 
@@ -56,7 +56,7 @@ def two_masses(k: float = 1.0, k3: float = 0.5, m1: float = 1.0, m2: float = 1.0
                                 g=[[0], [1 / m1s], [0], [0]], u=[u], params=[ks, k3s, m1s, m2s], name="two masses")
     return make_example("two masses", plant, None, plant, (p2,), {ks: k, k3s: k3, m1s: m1, m2s: m2},
                         [0.3, 0.0, -0.2, 0.0], h=0.01, T=5.0, poles=[-1.0, -1.5, -2.0, -2.5],
-                        reference="isidori1995nonlinear",
+                        reference="isidori1995",
                         description="two masses and a hardening spring; states named p1, v1, p2, v2")
 
 
@@ -79,7 +79,7 @@ def curved_chain(n: int = 4) -> Example:
     g = [[0]] * (n - 1) + [[1]]
     plant = ControlAffineSystem(x=list(z), f=f, g=g, u=[u], name=f"curved chain (n = {n})")
     return make_example(f"curved chain (n = {n})", plant, None, plant, (z[0],), {}, [0.2] + [0.0] * (n - 1),
-                        h=0.01, T=5.0, poles=[-1.0 - 0.25 * i for i in range(n)], reference="isidori1995nonlinear",
+                        h=0.01, T=5.0, poles=[-1.0 - 0.25 * i for i in range(n)], reference="isidori1995",
                         description=f"an integrator chain of length {n} in curved coordinates named z1..z{n}")
 
 
@@ -91,5 +91,5 @@ def exp_sqrt_chain() -> Example:
     plant = ControlAffineSystem(x=[x1, x2, x3], f=[sp.exp(x1) * x2, sp.sqrt(1 + x2**2) * x3, 0],
                                 g=[[0], [0], [1]], u=[u], name="exp-sqrt chain")
     return make_example("exp-sqrt chain", plant, None, plant, (x1,), {}, [0.3, 0.0, 0.0], h=0.01, T=5.0,
-                        poles=[-1.0, -1.5, -2.0], reference="isidori1995nonlinear",
+                        poles=[-1.0, -1.5, -2.0], reference="isidori1995",
                         description="a chain with exp and sqrt in its vector field")

@@ -60,7 +60,7 @@ def unicycle() -> Example:
                               mu=[a, omega_new], name="an integrator on the speed")
     ext = extend(plant, comp)
     return make_example("unicycle", plant, comp, ext, (x, y), {}, [-1.0, 1.0, 0.0, 1.0], h=0.05, T=5.0,
-                        poles=[-1.0, -1.5] * 2, reference="deluca2000feedback",
+                        poles=[-1.0, -1.5] * 2, reference="deluca2000",
                         description="wheeled robot (unicycle) with an integrator on the speed, outputs (x, y)",
                         angles=(th,))
 
