@@ -5,7 +5,7 @@ Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket conventio
 [a, b] = Db·a − Da·b, ad_f g = [f, g].
 """
 
-from . import errors, examples, grizzle, maps, numeric, schemes, simulation
+from . import errors, examples, grizzle, interop, maps, numeric, schemes, simulation
 from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
 from .grizzle import grizzle_test, kernel_distribution
 from .linearization import (FeedbackLaw, Linearization, brunovsky, linearize_by_outputs,
@@ -29,7 +29,7 @@ __all__ = [
     "AffineMap", "DiscretizationMap", "LiftedMap", "backward_euler_map", "forward_euler_map",
     "is_discretization_map", "is_symmetric", "lift_map", "midpoint_map", "theta_map",
     "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",
-    "linear_form", "grizzle", "grizzle_test", "kernel_distribution",
+    "linear_form", "grizzle", "grizzle_test", "interop", "kernel_distribution",
     "LinearLaw", "Trajectory", "global_error", "reference_trajectory", "plots", "widgets",
 ]
 

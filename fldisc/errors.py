@@ -86,3 +86,8 @@ class LeftDomainError(DivergenceError):
     or a step had no solution in the domain. The exception carries ``t``, ``k``, ``state`` and
     ``failure`` (and, from :func:`fldisc.simulate.simulate`, the trajectory so far as ``partial``);
     DivergenceError raised by the simulation carries the same attributes."""
+
+
+class MissingDependencyError(FldiscError, ImportError):
+    """An optional dependency (python-control for :mod:`fldisc.interop`) is not installed; the
+    message says what to install."""

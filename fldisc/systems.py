@@ -113,6 +113,13 @@ class ControlAffineSystem(Frozen):
 
         return compile_matrix(self.rhs, self.x, self.u, self.params)
 
+    def to_control(self, params=None, name: str | None = None):
+        """This system as a continuous-time python-control ``NonlinearIOSystem`` (``dt = 0``;
+        see :func:`fldisc.interop.continuous_to_control`)."""
+        from .interop import continuous_to_control
+
+        return continuous_to_control(self, params, name)
+
     def g_column(self, i: int) -> sp.ImmutableMatrix:
         """The input vector field g_i (0-based)."""
         return sp.ImmutableMatrix(self.g[:, i])

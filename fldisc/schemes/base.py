@@ -214,12 +214,13 @@ class DiscreteSystem(Frozen):
             return out
         return self._solve(x, u, hv, pv)[: self.n]
 
-    def to_control(self, params=None, name: str | None = None):
-        """This scheme as a python-control ``NonlinearIOSystem`` with ``dt = h`` (see
-        :func:`fldisc.interop.to_control`)."""
+    def to_control(self, params=None, name: str | None = None, h=None):
+        """This scheme as a python-control ``NonlinearIOSystem`` with ``dt = h`` (the scheme's
+        numeric step unless ``h`` is given; see :func:`fldisc.interop.discrete_to_control`; an
+        implicit scheme's update solves its step by Newton's method)."""
         from ..interop import discrete_to_control
 
-        return discrete_to_control(self, params, name)
+        return discrete_to_control(self, params, name, h)
 
     def __repr__(self) -> str:
         kind = "explicit" if self.is_explicit else "implicit"
