@@ -157,13 +157,31 @@ def fresh_symbol(stem: str, taken: set[str], **assumptions) -> sp.Symbol:
 
 # --- zero tests --------------------------------------------------------------------------------
 
+def _clearly_nonzero(expr, tries: int = 2) -> bool:
+    """True when ``expr`` evaluates, at one of ``tries`` random rational points, to a finite real
+    number of modulus > 1e-8 at 30 digits: then it is not identically zero and simplifying it
+    (trigsimp on a large rational trigonometric expression can take many seconds) cannot make
+    it so. False means "not shown nonzero" (zero there, or outside the domain), never "zero"."""
+    syms = sorted(expr.free_symbols, key=lambda s: s.name)
+    for point in random_rational_points(syms, tries, seed=11):
+        try:
+            c = complex(sp.N(expr.xreplace(point), 30))
+        except (TypeError, ValueError, ZeroDivisionError):
+            continue
+        if math.isfinite(c.real) and math.isfinite(c.imag) and abs(c.imag) <= 1e-20 * (1 + abs(c.real)) \
+                and abs(c.real) > 1e-8:
+            return True
+    return False
+
+
 def simplify_zero(expr) -> sp.Expr:
-    """Simplify ``expr`` towards zero: cancel first (rational functions), then simplify."""
+    """Simplify ``expr`` towards zero: cancel first (rational functions), then simplify — unless
+    a numerical evaluation already shows that it is not identically zero."""
     expr = sp.sympify(expr)
     if expr == 0:
         return sp.S.Zero
     r = sp.cancel(sp.together(sp.expand(expr)))
-    if r != 0:
+    if r != 0 and not _clearly_nonzero(r):
         r = sp.simplify(r)
     return r
 

@@ -46,3 +46,19 @@ def test_every_gallery_reference_is_in_the_bibliography():
     keys = set(re.findall(r"^@\w+\{([^,]+),", BIB.read_text(encoding="utf-8"), flags=re.M))
     for name, make in fd.examples.GALLERY.items():
         assert make().reference in keys, (name, make().reference)
+
+
+# --- the zero test does not simplify what is visibly nonzero -------------------------------------
+
+def test_simplify_zero_skips_expressions_that_evaluate_nonzero(monkeypatch):
+    from fldisc import _sym
+
+    x, y = sp.symbols("x y", real=True)
+    called = []
+    real = sp.simplify
+    monkeypatch.setattr(_sym.sp, "simplify", lambda e, *a, **k: called.append(e) or real(e, *a, **k))
+    assert _sym.simplify_zero(sp.sin(x) ** 2 + sp.cos(y)) != 0 and not called        # nonzero: no simplify
+    assert _sym.simplify_zero(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1) == 0 and called   # zero: simplified
+    ok, res = _sym.residual_is_zero(sp.Matrix([sp.sqrt(x**2) - sp.Abs(x), x * y]))
+    assert not ok and res[0] == 0 and res[1] == x * y
+
