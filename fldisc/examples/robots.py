@@ -105,8 +105,9 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9
 def ball_and_beam(B: float = 0.7143, gravity: float = 9.81) -> Example:
     """The ball and beam of Hauser, Sastry & Kokotović (1992): ball position r on a beam at angle
     θ, the beam's angular acceleration u as input: r̈ = B(rθ̇² − g sin θ), θ̈ = u. Not static
-    feedback linearizable (G₂ is not involutive); the ball position has relative degree 3 where
-    rθ̇ ≠ 0 (L_g L_f² r = 2Brθ̇) and none at the equilibrium.
+    feedback linearizable: G₁ = span{g, ad_f g} is not involutive where r ≠ 0 ([g, ad_f g] =
+    (0, −2Br, 0, 0)); the ball position has relative degree 3 where rθ̇ ≠ 0
+    (L_g L_f² r = 2Brθ̇) and none at the equilibrium.
     """
     r, rd, th, thd, u = sp.symbols("r rdot theta thetadot u", real=True)
     Bs, g = sp.symbols("B g", positive=True)
@@ -116,6 +117,6 @@ def ball_and_beam(B: float = 0.7143, gravity: float = 9.81) -> Example:
         "ball and beam", plant, {Bs: float(B), g: float(gravity)}, [0.5, 0.0, 0.0, 0.0],
         "hauser1992ballbeam", "ball rolling on a beam driven by its angular acceleration: not static "
         "feedback linearizable",
-        "G_2 is not involutive; the ball position r has relative degree 3 where r·θ̇ ≠ 0 and no "
+        "G_1 = span{g, ad_f g} is not involutive; the ball position r has relative degree 3 where r·θ̇ ≠ 0 and no "
         "relative degree at the equilibrium, so it cannot serve as a linearizing output. Hauser, "
         "Sastry and Kokotović linearize an approximate model instead.", (th,))
