@@ -555,8 +555,8 @@ def comparison_plot(outputs: Mapping, errors: Mapping, output_labels, ylabel: st
         Y = np.asarray(Y, float).reshape(len(t), -1)
         for i in range(Y.shape[1]):
             style = _run_style(j, _state_color(i))
-            if j == 0:
-                style["color"] = "0.15"
+            if j == 0:  # the reference: thin, black, on top of the runs it is compared with
+                style.update(color="0.15", zorder=3)
             left.plot(t, Y[:, i], label=f"{output_labels[i]}, {run}" if j > 0 else None, **style)
     left.plot([], [], label=next(iter(outputs)), **RUN_STYLES[0])
     left.set_xlabel("$t$ [s]")

@@ -62,3 +62,71 @@ def test_simplify_zero_skips_expressions_that_evaluate_nonzero(monkeypatch):
     ok, res = _sym.residual_is_zero(sp.Matrix([sp.sqrt(x**2) - sp.Abs(x), x * y]))
     assert not ok and res[0] == 0 and res[1] == x * y
 
+
+
+# --- bad input on every gallery system ---------------------------------------------------------
+
+FL_NAMES = [n for n, make in fd.examples.GALLERY.items() if make().is_linearizable]
+
+
+def _on_singular_set(ex):
+    """A copy of x0 moved onto the zero set of the first factor of the singular set (solved for
+    the first state the factor contains), or None when the singular set is empty."""
+    lin = ex.linearization
+    if not lin.singular_set:
+        return None
+    factor = lin.singular_set[0].subs(dict(ex.params))
+    x = ex.extended.x
+    s = next(v for v in x if v in factor.free_symbols)
+    others = {v: sp.nsimplify(val) for v, val in zip(x, ex.x0) if v != s}
+    root = sp.solve(factor.subs(others), s)[0]
+    return np.array([float(root) if v == s else float(val) for v, val in zip(x, ex.x0)])
+
+
+@pytest.mark.parametrize("name", FL_NAMES)
+def test_an_initial_condition_on_the_singular_set_is_named(name):
+    ex = fd.examples.GALLERY[name]()
+    point = _on_singular_set(ex)
+    params = dict(ex.params) or None
+    if point is None:      # nothing is singular: every state is regular (the tanks: inside the domain)
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            x = ex.x0 + 0.1 * rng.standard_normal(ex.extended.n)
+            ex.linearization.check_regular(np.abs(x) if name == "two tanks" else x, params=params)
+        return
+    for kind in ("lifted forward", "lifted midpoint", "euler"):
+        with pytest.raises(E.SingularPointError, match="singular set") as info:
+            fd.simulate(ex.scheme(kind), point, ex.controller, T=10 * ex.h, params=params)
+        assert "initial condition" in str(info.value)
+    with pytest.raises(E.SingularPointError, match="singular set"):
+        ex.scheme("lifted forward").certificate(at=point, params=params)
+
+
+def test_the_tanks_boundary_is_outside_the_domain():
+    ex = fd.examples.two_tanks()
+    with pytest.raises(E.DomainError, match="outside the domain"):
+        fd.simulate(ex.scheme("lifted forward"), [0.0, 0.3], ex.controller, T=0.5, params=ex.params)
+
+
+@pytest.mark.parametrize("name", FL_NAMES)
+def test_a_step_past_the_stability_bound_is_named(name):
+    """At 1.5 h* the discrete loop in z is unstable: fd.simulate stops with a DivergenceError (or
+    its subclass LeftDomainError) that names the time and the step, instead of returning garbage."""
+    ex = fd.examples.GALLERY[name]()
+    lifted = ex.scheme("lifted forward")
+    hstar = fd.simulation.largest_stable_step(lifted, ex.controller.gain)
+    assert np.isfinite(hstar) and hstar > ex.h
+    h_bad = 1.5 * hstar
+    with pytest.raises(E.DivergenceError) as info:
+        fd.simulate(lifted, ex.x0, ex.controller, h=h_bad, T=200 * h_bad, params=dict(ex.params) or None)
+    message = str(info.value)
+    assert "t = " in message and "step k = " in message and info.value.k >= 0
+    assert info.value.partial.ok is False and len(info.value.partial.t) >= 1
+
+
+@pytest.mark.parametrize("name", ["cart-pole", "ball and beam"])
+def test_systems_that_are_not_linearizable_have_no_lifted_scheme(name):
+    ex = fd.examples.GALLERY[name]()
+    with pytest.raises(E.InvalidInputError, match="not feedback linearizable"):
+        ex.scheme("lifted forward")
+    assert not fd.static_fl_test(ex.system)
