@@ -12,5 +12,6 @@ chapters:
   - file: book/05_grizzle_test
   - file: book/06_simulation
   - file: book/07_gallery
+  - file: book/08_your_own_system
   - file: book/errata
   - file: book/bibliography
