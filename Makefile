@@ -64,9 +64,10 @@ book: venv mathjax
 # --nbmake makes pytest collect every *.ipynb under the given paths as a test item. The book is
 # built once, by the session fixture `built_book` (tests/conftest.py), exactly as `make book`
 # does, into _build; tests/test_book_build.py checks the build and tests/test_browser.py reads
-# every page in Chromium (screenshots in _build/screenshots/).
+# every page in Chromium (screenshots in _build/screenshots/). --doctest-modules (set in
+# pyproject.toml) runs the Examples of every docstring under fldisc/ as doctests.
 test: venv mathjax chromium
-	$(VPY) -m pytest --nbmake --nbmake-timeout=$(NB_TIMEOUT) tests book
+	$(VPY) -m pytest --nbmake --nbmake-timeout=$(NB_TIMEOUT) tests fldisc book
 
 clean:
 	rm -rf _build .pytest_cache .hypothesis .jupyter_cache *.egg-info _mathjax

@@ -22,18 +22,57 @@ from .errors import DimensionError, InvalidInputError, NotSympyError
 
 
 class ControlAffineSystem(Frozen):
-    """dx/dt = f(x) + g(x)u, all in sympy.
+    """dx/dt = f(x) + g(x)u, all in sympy (paper: ``ctssys``).
 
     Parameters
     ----------
-    x, u : sequences of sympy Symbols (states, inputs), disjoint.
-    f : column of n expressions in x (and ``params``).
-    g : n×m matrix of expressions in x (and ``params``).
-    params : further symbols the expressions may contain (physical constants); they are treated
-        as generic values in every rank test, and every numeric entry point takes their values
-        as ``params={symbol or name: value}``.
-    name : used in messages.
+    x : sequence of sympy Symbol
+        The n states, distinct.
+    f : sympy Matrix or list
+        The drift: a column (or flat list) of n expressions in x (and ``params``).
+    g : sympy Matrix or nested list
+        The n×m input matrix, expressions in x (and ``params``); its columns must be generically
+        independent.
+    u : sequence of sympy Symbol
+        The m inputs, distinct and disjoint from x.
+    params : sequence of sympy Symbol, optional
+        Further symbols the expressions may contain (physical constants); they are treated as
+        generic values in every rank test, and every numeric entry point takes their values as
+        ``params={symbol or name: value}``.
+    name : str, optional
+        Used in messages (default ``"system"``).
 
+    Attributes
+    ----------
+    x, u, params : tuple of sympy Symbol
+        States, inputs and parameters, in the order given.
+    f, g : sympy ImmutableMatrix
+        The drift (n×1) and the input matrix (n×m).
+    n, m : int
+        Numbers of states and inputs.
+    rhs : sympy ImmutableMatrix
+        f(x) + g(x)u.
+    name : str
+
+    Raises
+    ------
+    NotSympyError
+        When x, u or params are not sympy Symbols, or f, g are neither sympy nor lists.
+    InvalidInputError
+        When ``name`` is not a string, a symbol is repeated or used twice among states, inputs and
+        parameters, or an entry holds I, NaN or an infinity.
+    NonFiniteError
+        When f or g holds a non-finite float.
+    DimensionError
+        When n = 0 or m = 0, f or g has the wrong shape, or the columns of g are not
+        independent (generic rank < m).
+    ForeignSymbolError
+        When f or g contains a symbol that is neither a state nor a declared parameter.
+    UndecidedError
+        When no sampled point lies in the domain of g, so its rank cannot be decided.
+
+    Notes
+    -----
     The object is immutable. Symbol assumptions matter: a state declared ``positive=True`` (a
     tank level) is sampled at positive values in every rank test.
 
@@ -46,6 +85,13 @@ class ControlAffineSystem(Frozen):
     (2, 1, (b,))
     >>> pend.rhs.T
     Matrix([[x2, b*u - sin(x1)]])
+
+    A symbol that is not declared is refused:
+
+    >>> fd.ControlAffineSystem([x1, x2], [x2, -b * sp.sin(x1)], [[0], [1]], [u])
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.ForeignSymbolError: system: f contains symbols that are not states, inputs or parameters: b
     """
 
     def __init__(self, x, f, g, u, params: Sequence[sp.Symbol] = (), name: str = "system"):
@@ -90,8 +136,38 @@ class ControlAffineSystem(Frozen):
         return sp.ImmutableMatrix(self.f + self.g * sp.Matrix(self.u))
 
     def param_values(self, params, owner: str | None = None) -> tuple[float, ...]:
-        """The values of ``self.params`` from a mapping {symbol or name: number}, in order
-        (ParameterError names a missing, unknown or non-finite one)."""
+        """The values of ``self.params`` from a mapping {symbol or name: number}, in order.
+
+        Parameters
+        ----------
+        params : mapping or None
+            {symbol or its name: real number}; None (or ``{}``) only when the system declares no
+            parameters.
+        owner : str, optional
+            Named in error messages (default: the system's name).
+
+        Returns
+        -------
+        tuple of float
+            One value per declared parameter, in the order of ``self.params``.
+
+        Raises
+        ------
+        ParameterError
+            When a value is missing, a key names no parameter, a parameter is given twice, or a
+            value is not a finite real number or breaks the symbol's sign assumption.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> car = fd.examples.kinematic_car().system
+        >>> car.params, car.param_values({"L": 2.5})
+        ((L,), (2.5,))
+        >>> car.param_values({"L": 0})
+        Traceback (most recent call last):
+        ...
+        fldisc.errors.ParameterError: kinematic car: the parameter L is declared positive, got 0.0
+        """
         return param_values(self.params, params, owner or self.name)
 
     @cached_property
@@ -114,7 +190,29 @@ class ControlAffineSystem(Frozen):
         return compile_matrix(self.rhs, self.x, self.u, self.params)
 
     def g_column(self, i: int) -> sp.ImmutableMatrix:
-        """The input vector field g_i (0-based)."""
+        """The input vector field g_i (0-based).
+
+        Parameters
+        ----------
+        i : int
+            Column index, 0 ≤ i < m (negative indices count from the end, as in sympy).
+
+        Returns
+        -------
+        sympy ImmutableMatrix
+            The n×1 column g[:, i].
+
+        Raises
+        ------
+        IndexError
+            When ``i`` is out of range.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> fd.examples.paper_example().system.g_column(1).T
+        Matrix([[2*x2*x4, x4, 0, x3 + 1]])
+        """
         return sp.ImmutableMatrix(self.g[:, i])
 
     @property
@@ -138,6 +236,44 @@ class DynamicCompensator(Frozen):
     w has q components, μ has p components; γ is q×1, δ is q×p, α is m×1, β is m×p, with m the
     number of inputs of the plant. The state x of the plant is bound by :func:`extend`, which
     checks that the expressions use only (x, w).
+
+    Parameters
+    ----------
+    w : sequence of sympy Symbol
+        The q compensator states (q = 0 is allowed: a static feedback).
+    gamma, delta : sympy Matrix or list
+        γ (q×1) and δ (q×p); ignored when q = 0.
+    alpha, beta : sympy Matrix or list
+        α (m×1, also as a flat list) and β (m×p).
+    mu : sequence of sympy Symbol
+        The p ≥ 1 new inputs, disjoint from w.
+    name : str, optional
+        Used in messages (default ``"compensator"``).
+
+    Attributes
+    ----------
+    w, mu : tuple of sympy Symbol
+    gamma, delta, alpha, beta : sympy ImmutableMatrix
+    q : int
+        Number of compensator states.
+    name : str
+
+    Raises
+    ------
+    NotSympyError
+        When w or mu are not Symbols, or alpha (or another matrix) is neither sympy nor a list.
+    InvalidInputError
+        When w and mu share a symbol, or a symbol is repeated.
+    DimensionError
+        When p = 0 or a matrix has the wrong shape.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> w, mu = sp.symbols("w mu", real=True)
+    >>> comp = fd.DynamicCompensator([w], gamma=[0], delta=[[1]], alpha=[w], beta=[[0]], mu=[mu])
+    >>> comp.q, comp.alpha.T
+    (1, Matrix([[w]]))
     """
 
     def __init__(self, w, gamma, delta, alpha, beta, mu, name: str = "compensator"):
@@ -176,6 +312,47 @@ class ExtendedSystem(ControlAffineSystem):
 
     F = (f + gα, γ), G = (gβ, δ). It is a :class:`ControlAffineSystem`; it also remembers the
     plant (``base``) and the compensator, so that the plant input u = α + βμ can be recovered.
+    Built by :func:`extend`.
+
+    Parameters
+    ----------
+    base : ControlAffineSystem
+        The plant dx/dt = f(x) + g(x)u.
+    compensator : DynamicCompensator
+        Its α must have m rows (one per plant input).
+
+    Attributes
+    ----------
+    base : ControlAffineSystem
+    compensator : DynamicCompensator
+    x : tuple of sympy Symbol
+        ξ = (x, w).
+    u : tuple of sympy Symbol
+        The new inputs μ.
+    f, g : sympy ImmutableMatrix
+        F and G, entries expanded.
+    plant_input : sympy ImmutableMatrix
+        u = α + βμ in (ξ, μ).
+
+    Raises
+    ------
+    InvalidInputError
+        When the arguments are not a system and a compensator, or the compensator's symbols
+        clash with the plant's.
+    DimensionError
+        When α does not have m rows.
+    ForeignSymbolError
+        When γ, δ, α or β contain symbols other than (x, w) and the plant's parameters.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> ext = ex.extended
+    >>> ext.x, ext.u
+    ((x1, x2, x3, x4, w), (mu1, mu2))
+    >>> ext.plant_input.T
+    Matrix([[mu1, w]])
     """
 
     def __init__(self, base: ControlAffineSystem, compensator: DynamicCompensator):
@@ -204,11 +381,46 @@ class ExtendedSystem(ControlAffineSystem):
 
     @property
     def plant_input(self) -> sp.ImmutableMatrix:
-        """u = α(x, w) + β(x, w)μ as an expression in (ξ, μ)."""
+        """u = α(x, w) + β(x, w)μ as an expression in (ξ, μ) (an m×1 matrix)."""
         c = self.compensator
         return sp.ImmutableMatrix(c.alpha + c.beta * sp.Matrix(c.mu))
 
 
 def extend(system: ControlAffineSystem, compensator: DynamicCompensator) -> ExtendedSystem:
-    """The extended system of ``system`` under ``compensator`` (paper: ``ext_sys``)."""
+    """The extended system of ``system`` under ``compensator`` (paper: ``ext_sys``).
+
+    dξ/dt = F(ξ) + G(ξ)μ on ξ = (x, w), with F = (f + gα, γ) and G = (gβ, δ).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        The plant.
+    compensator : DynamicCompensator
+        Its expressions may use the plant's states and parameters and its own states w.
+
+    Returns
+    -------
+    ExtendedSystem
+
+    Raises
+    ------
+    InvalidInputError
+        When the arguments are of the wrong types or their symbols clash.
+    DimensionError
+        When α does not have one row per plant input, or G has dependent columns.
+    ForeignSymbolError
+        When the compensator uses symbols outside (x, w) and the plant's parameters.
+
+    Examples
+    --------
+    An integrator on the input of a pendulum (u = w, dw/dt = μ):
+
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2, u, w, mu = sp.symbols("x1 x2 u w mu", real=True)
+    >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u], name="pendulum")
+    >>> comp = fd.DynamicCompensator([w], [0], [[1]], [w], [[0]], [mu], name="integrator")
+    >>> ext = fd.extend(pend, comp)
+    >>> ext.x, ext.f.T, ext.g.T
+    ((x1, x2, w), Matrix([[x2, w - sin(x1), 0]]), Matrix([[0, 0, 1]]))
+    """
     return ExtendedSystem(system, compensator)
