@@ -35,6 +35,25 @@ def _column(v, what: str = "vector field", owner: str = "fldisc") -> sp.Matrix:
 def jacobian(vec, x: Sequence[sp.Symbol]) -> sp.Matrix:
     """The Jacobian matrix D vec = [∂vec_i/∂x_j].
 
+    Parameters
+    ----------
+    vec : sympy Matrix or list
+        A column of k expressions (a row or a flat list is read as a column).
+    x : sequence of sympy Symbol
+        The n coordinates, distinct.
+
+    Returns
+    -------
+    sympy Matrix
+        The k×n Jacobian.
+
+    Raises
+    ------
+    NotSympyError
+        When ``vec`` is neither a sympy Matrix nor a list, or ``x`` holds non-symbols.
+    InvalidInputError
+        When ``x`` repeats a symbol, or an entry holds I, NaN or an infinity.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -51,12 +70,39 @@ def jacobian(vec, x: Sequence[sp.Symbol]) -> sp.Matrix:
 def lie_derivative(h, f, x: Sequence[sp.Symbol], order: int = 1):
     """L_f^order h = (∂h/∂x)·f applied ``order`` times; h a scalar or a column of scalars.
 
+    Parameters
+    ----------
+    h : sympy expression, or sympy Matrix or list
+        A scalar function, or a column of them (a list is a column).
+    f : sympy Matrix or list
+        The vector field, n components.
+    x : sequence of sympy Symbol
+        The n coordinates.
+    order : int, optional
+        How many times to differentiate (default 1; 0 returns h).
+
+    Returns
+    -------
+    sympy expression or sympy Matrix
+        A scalar for a scalar ``h``, else a column; entries expanded.
+
+    Raises
+    ------
+    DimensionError
+        When f does not have one component per coordinate.
+    InvalidInputError
+        When ``order`` is not an integer ≥ 0, or x repeats a symbol.
+    NotSympyError
+        When f, h or x are not sympy (or lists of sympy).
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
     >>> x1, x2 = sp.symbols("x1 x2")
     >>> fd.lie_derivative(x1**2, [x2, -x1], [x1, x2])
     2*x1*x2
+    >>> fd.lie_derivative(x1, [x2, -x1], [x1, x2], order=2)
+    -x1
     """
     x = as_symbols(x, "x (coordinates)", "lie_derivative")
     order = as_count(order, "order", "lie_derivative", minimum=0)
@@ -77,6 +123,27 @@ def lie_bracket(a, b, x: Sequence[sp.Symbol], simplify: bool = True) -> sp.Matri
     """[a, b] = Db·a − Da·b; entries expanded (polynomials) or cancelled (rational functions)
     unless ``simplify`` is False.
 
+    Parameters
+    ----------
+    a, b : sympy Matrix or list
+        Vector fields with n components.
+    x : sequence of sympy Symbol
+        The n coordinates.
+    simplify : bool, optional
+        Expand (polynomial entries) or cancel (other entries) the result (default True).
+
+    Returns
+    -------
+    sympy Matrix
+        The n×1 bracket.
+
+    Raises
+    ------
+    DimensionError
+        When a or b does not have n components.
+    NotSympyError, InvalidInputError
+        When the fields or coordinates are not valid sympy input.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -96,7 +163,39 @@ def lie_bracket(a, b, x: Sequence[sp.Symbol], simplify: bool = True) -> sp.Matri
 
 
 def ad(f, g, x: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
-    """ad_f^k g, with ad_f^0 g = g."""
+    """ad_f^k g, with ad_f^0 g = g and ad_f^{k+1} g = [f, ad_f^k g] (see :func:`lie_bracket`).
+
+    Parameters
+    ----------
+    f, g : sympy Matrix or list
+        Vector fields with n components.
+    x : sequence of sympy Symbol
+        The n coordinates.
+    k : int, optional
+        The power, ≥ 0 (default 1).
+
+    Returns
+    -------
+    sympy Matrix
+        The n×1 field ad_f^k g (g itself, as a Matrix, for k = 0).
+
+    Raises
+    ------
+    InvalidInputError
+        When k is not an integer ≥ 0.
+    DimensionError
+        When f or g does not have n components (k ≥ 1).
+
+    Examples
+    --------
+    For the pendulum f = (x2, −sin x1), g = (0, 1), with [a, b] = Db·a − Da·b:
+
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2 = sp.symbols("x1 x2")
+    >>> f, g = [x2, -sp.sin(x1)], [0, 1]
+    >>> fd.ad(f, g, [x1, x2]).T, fd.ad(f, g, [x1, x2], k=2).T
+    (Matrix([[-1, 0]]), Matrix([[0, -cos(x1)]]))
+    """
     k = as_count(k, "k", "ad", minimum=0)
     out = _column(g, owner="ad")
     for _ in range(k):
@@ -105,7 +204,27 @@ def ad(f, g, x: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
 
 
 class BracketWitness(NamedTuple):
-    """A pair of spanning fields (indices into the basis, and the fields) and their bracket."""
+    """A pair of spanning fields (indices into the basis, and the fields) and their bracket.
+
+    The witness of a failed :meth:`Distribution.is_involutive`.
+
+    Attributes
+    ----------
+    i, j : int
+        Indices of the two fields in the basis (:meth:`Distribution.basis`), i < j.
+    a, b : sympy ImmutableMatrix
+        The fields X_i and X_j.
+    bracket : sympy ImmutableMatrix
+        [X_i, X_j], which does not lie in the distribution.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2, x3 = sp.symbols("x1 x2 x3")
+    >>> w = fd.Distribution([[1, 0, x2], [0, 1, 0]], [x1, x2, x3]).is_involutive().witness
+    >>> w.i, w.j, w.bracket.T
+    (0, 1, Matrix([[0, 0, -1]]))
+    """
 
     i: int
     j: int
@@ -123,6 +242,35 @@ class Distribution(Frozen):
     close to it, which keeps them inside the domain of the fields (a square root of x1 − 20 is
     real only for x1 ≥ 20). Immutable; the generic rank is computed once.
 
+    Parameters
+    ----------
+    fields : sequence
+        The spanning vector fields, each a sympy Matrix or list of n expressions.
+    x : sequence of sympy Symbol
+        The n coordinates.
+    params : sequence of sympy Symbol, optional
+        Further symbols in the fields, sampled like coordinates.
+    near : dict or sequence of numbers, optional
+        An operating point ({symbol: value}, or n values for x).
+
+    Attributes
+    ----------
+    fields : tuple of sympy ImmutableMatrix
+    x, params : tuple of sympy Symbol
+    near : dict or None
+        The operating point as {symbol: exact number}.
+    matrix : sympy Matrix
+        The n×k matrix of the fields.
+
+    Raises
+    ------
+    DimensionError
+        When a field does not have n components, or ``near`` has the wrong length.
+    NotSympyError
+        When a field or a coordinate is not sympy.
+    NonFiniteError, InvalidInputError
+        When ``near`` holds a non-finite value or a non-number.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -130,6 +278,12 @@ class Distribution(Frozen):
     >>> D = fd.Distribution([[1, 0, x2], [0, 1, 0]], [x1, x2, x3])
     >>> D.rank(), bool(D.is_involutive())
     (2, False)
+
+    A field real only for y ≥ 20, with its rank decided near an operating point:
+
+    >>> y = sp.Symbol("y")
+    >>> fd.Distribution([[sp.sqrt(y - 20)]], [y], near=[25]).rank()
+    1
     """
 
     def __init__(self, fields: Sequence, x: Sequence[sp.Symbol], params: Sequence[sp.Symbol] = (),
@@ -167,18 +321,92 @@ class Distribution(Frozen):
         return self._generic_rank(self.matrix)
 
     def rank(self) -> int:
-        """Generic rank (largest rank at random rational points of the domain, near ``near``)."""
+        """Generic rank (largest rank at random rational points of the domain, near ``near``).
+
+        Returns
+        -------
+        int
+            The largest rank at three reproducible random rational points where every entry is
+            real and finite (exact for rational entries, 40-digit SVD otherwise).
+
+        Raises
+        ------
+        UndecidedError
+            When no sampled point lies in the domain of the fields (give ``near``).
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2 = sp.symbols("x1 x2")
+        >>> fd.Distribution([[1, x1], [x2, x1 * x2]], [x1, x2]).rank()
+        1
+        """
         return self._rank
 
     def rank_at(self, point) -> int:
         """Rank at ``point`` (a dict, or a sequence of coordinate values for x). Raises
-        DomainError when a field is not real and finite there."""
+        DomainError when a field is not real and finite there.
+
+        Parameters
+        ----------
+        point : dict or sequence of numbers
+            {symbol: value} (it must then also give the ``params`` the fields contain), or n
+            values for x.
+
+        Returns
+        -------
+        int
+            The rank there (exact for rational values, 40-digit SVD otherwise).
+
+        Raises
+        ------
+        DomainError
+            When a field is not real and finite at the point.
+        DimensionError, NonFiniteError
+            When a sequence has the wrong length or a non-finite value.
+        InvalidInputError
+            When a symbol of the fields (a parameter) is left without a value.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2 = sp.symbols("x1 x2")
+        >>> D = fd.Distribution([[1, 0], [0, x1]], [x1, x2])
+        >>> D.rank(), D.rank_at([0, 5])
+        (2, 1)
+        """
         if not isinstance(point, dict):
             point = as_point(self.x, point, "point", "Distribution.rank_at")
         return rank_at(self.matrix, point, "a distribution")
 
     def contains(self, v) -> bool:
-        """Generic membership: rank[D, v] == rank D."""
+        """Generic membership: rank[D, v] == rank D.
+
+        Parameters
+        ----------
+        v : sympy Matrix or list
+            A vector field with n components.
+
+        Returns
+        -------
+        bool
+            Whether adding v leaves the generic rank unchanged.
+
+        Raises
+        ------
+        NotSympyError
+            When v is not sympy (or a list of sympy).
+        UndecidedError
+            When no sampled point lies in the domain.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2, x3 = sp.symbols("x1 x2 x3")
+        >>> D = fd.Distribution([[1, 0, x2], [0, 1, 0]], [x1, x2, x3])
+        >>> D.contains([2, 3, 2 * x2]), D.contains([0, 0, 1])
+        (True, False)
+        """
         v = _column(v, owner="Distribution.contains")
         return self._generic_rank(self.matrix.row_join(v)) == self.rank()
 
@@ -192,11 +420,50 @@ class Distribution(Frozen):
         return tuple(chosen)
 
     def basis_indices(self) -> tuple[int, ...]:
-        """Indices of a generically independent subset of the spanning fields (greedy, in order)."""
+        """Indices of a generically independent subset of the spanning fields (greedy, in order).
+
+        Returns
+        -------
+        tuple of int
+            A field is kept when it raises the generic rank of the fields kept before it.
+
+        Raises
+        ------
+        UndecidedError
+            When no sampled point lies in the domain.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2, x3 = sp.symbols("x1 x2 x3")
+        >>> fd.Distribution([[1, 0, 0], [x1, 0, 0], [0, 1, 0]], [x1, x2, x3]).basis_indices()
+        (0, 2)
+        """
         return self._basis_indices
 
     def basis(self) -> "Distribution":
-        """A generically independent subset of the spanning fields, spanning the same distribution."""
+        """A generically independent subset of the spanning fields, spanning the same distribution.
+
+        Returns
+        -------
+        Distribution
+            The fields of :meth:`basis_indices`, with the same coordinates, params and ``near``.
+
+        Raises
+        ------
+        UndecidedError
+            When no sampled point lies in the domain.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2, x3 = sp.symbols("x1 x2 x3")
+        >>> B = fd.Distribution([[1, 0, 0], [x1, 0, 0], [0, 1, 0]], [x1, x2, x3]).basis()
+        >>> len(B), B.matrix.T
+        (2, Matrix([
+        [1, 0, 0],
+        [0, 1, 0]]))
+        """
         return self._like([self.fields[i] for i in self.basis_indices()])
 
     def __add__(self, other: "Distribution") -> "Distribution":
@@ -216,6 +483,32 @@ class Distribution(Frozen):
         rational functions), and the exact answer is the one returned. The witness of a failure is
         a :class:`BracketWitness` for the first pair of basis fields whose bracket leaves the
         distribution.
+
+        Parameters
+        ----------
+        symbolic : bool, optional
+            Also decide membership exactly over the rational functions (default False).
+
+        Returns
+        -------
+        Verdict
+            ``reason`` says how membership was decided; ``witness`` is a :class:`BracketWitness`
+            or None; ``steps`` holds ``("basis", fields)``.
+
+        Raises
+        ------
+        UndecidedError
+            When no sampled point lies in the domain.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2, x3 = sp.symbols("x1 x2 x3")
+        >>> bool(fd.Distribution([[1, 0, 0], [0, 1, x1]], [x1, x2, x3]).is_involutive())
+        False
+        >>> v = fd.Distribution([[1, 0], [0, x1]], [x1, x2]).is_involutive(symbolic=True)
+        >>> bool(v), "confirmed exactly" in v.reason
+        (True, True)
         """
         base = self.basis()
         r = len(base.fields)

@@ -34,7 +34,33 @@ from .verdict import Verdict
 
 
 def require_system(system, owner: str) -> ControlAffineSystem:
-    """``system`` if it is a ControlAffineSystem, else InvalidInputError naming ``owner``."""
+    """``system`` if it is a ControlAffineSystem, else InvalidInputError naming ``owner``.
+
+    Parameters
+    ----------
+    system : object
+        What a caller was given as the system.
+    owner : str
+        The caller's name, for the message.
+
+    Returns
+    -------
+    ControlAffineSystem
+        ``system`` itself.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem.
+
+    Examples
+    --------
+    >>> from fldisc.linearization import require_system
+    >>> require_system("pendulum", "static_fl_test")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: static_fl_test: expected a ControlAffineSystem as the system, got str 'pendulum'
+    """
     if not isinstance(system, ControlAffineSystem):
         raise InvalidInputError(f"{owner}: expected a ControlAffineSystem as the system, got "
                                 f"{type(system).__name__} {system!r:.80}")
@@ -72,13 +98,24 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None) -> Verdict
 
     Raises
     ------
-    InvalidInputError, DimensionError, NonFiniteError, ParameterError
-        For a system that is not one, an ``at`` of the wrong length or not finite, bad params.
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem, or ``at`` holds a non-number.
+    DimensionError
+        When ``at`` does not have n coordinates.
+    NonFiniteError
+        When ``at`` is not finite.
+    ParameterError
+        When ``params`` is missing a value, names an unknown parameter or holds a bad value.
     DomainError
         When the fields are not real and finite at ``at``.
+    UndecidedError
+        When no sampled point lies in the domain of the fields (give ``at``).
 
     Examples
     --------
+    Example 1 of the paper is not static feedback linearizable (G_0 = span{g_1, g_2} is not
+    involutive); its extension by one integrator on u2 is:
+
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> v = fd.static_fl_test(ex.system)
@@ -132,6 +169,23 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None) -> Verdict
 def brunovsky(degrees: Sequence[int]) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
     """(A, B) of the Brunovsky form with chains of the given lengths, in the order of Φ.
 
+    Chain j of length r_j contributes ż_i = z_{i+1} within the chain and ż_last = v_j.
+
+    Parameters
+    ----------
+    degrees : sequence of int
+        The chain lengths (relative degrees) r_1, …, r_m, each ≥ 1.
+
+    Returns
+    -------
+    A, B : sympy ImmutableMatrix
+        n×n and n×m, n = Σ r_j.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``degrees`` is empty, not a sequence, or holds a non-positive or non-integer entry.
+
     Examples
     --------
     >>> import fldisc as fd
@@ -157,14 +211,52 @@ def brunovsky(degrees: Sequence[int]) -> tuple[sp.ImmutableMatrix, sp.ImmutableM
 class Linearization(Frozen):
     """z = Φ(x) and u = α(x) + β(x)v that turn ``system`` into dz/dt = Az + Bv.
 
-    Built by :func:`linearize_by_outputs`. Attributes: ``system``, ``outputs``,
-    ``relative_degrees``, ``phi`` (n×1), ``jacobian`` (DΦ), ``decoupling_matrix`` (Γ),
-    ``alpha`` (m×1), ``beta`` (m×m), ``A``, ``B``, ``v`` (symbols of the new input),
-    ``z`` (symbols of the linear coordinates), ``feedback`` (α + βv), ``singular_set`` (the
-    factors of det DΦ · det Γ that can vanish: their zeros are the singular points) and
-    ``singular_parameters`` (factors in the parameters alone). The symbols ``v`` and ``z`` are
-    named v1.., z1.. unless the system uses those names, in which case they get underscores.
-    Immutable.
+    Built by :func:`linearize_by_outputs`, which checks what the constructor takes on trust.
+    The symbols ``v`` and ``z`` are named v1.., z1.. unless the system uses those names, in
+    which case they get underscores. Immutable.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    outputs : sequence of sympy expressions
+        The linearizing outputs y_1, …, y_m.
+    degrees : sequence of int
+        Their relative degrees r_1, …, r_m (Σ r_j = n).
+    phi : sympy Matrix
+        Φ = (y_j, L_f y_j, …, L_f^{r_j−1} y_j)_j, n×1.
+    gamma : sympy Matrix
+        The decoupling matrix Γ = [L_{g_k} L_f^{r_j−1} y_j], m×m.
+    alpha, beta : sympy Matrix
+        α = −Γ⁻¹(L_f^{r_j} y_j)_j (m×1) and β = Γ⁻¹ (m×m).
+
+    Attributes
+    ----------
+    system : ControlAffineSystem
+    outputs : tuple
+    relative_degrees : tuple of int
+    phi, decoupling_matrix, alpha, beta : sympy ImmutableMatrix
+        Φ, Γ, α, β.
+    A, B : sympy ImmutableMatrix
+        The Brunovsky pair of :func:`brunovsky`.
+    v, z : tuple of sympy Symbol
+        The new inputs and the linear coordinates.
+    jacobian : sympy ImmutableMatrix
+        DΦ.
+    feedback : sympy ImmutableMatrix
+        u = α + βv in (x, v).
+    singular_set : tuple of sympy expressions
+        The factors of det DΦ · det Γ that can vanish: their zeros are the singular points.
+    singular_parameters : tuple of sympy expressions
+        The factors in the parameters alone.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.paper_example().linearization
+    >>> lin.relative_degrees, lin.phi.T
+    ((3, 2), Matrix([[x1 - x2**2, x2, w*x4 + x3, x4, w*x3 + w]]))
+    >>> lin.singular_set, lin.z
+    ((-w*x4 + x3 + 1,), (z1, z2, z3, z4, z5))
     """
 
     def __init__(self, system, outputs, degrees, phi, gamma, alpha, beta):
@@ -215,7 +307,20 @@ class Linearization(Frozen):
         return self._singular.parameter_factors
 
     def verify(self) -> Verdict:
-        """DΦ(f + g(α + βv)) − (AΦ + Bv), simplified entry by entry; holds iff it is zero."""
+        """DΦ(f + g(α + βv)) − (AΦ + Bv), simplified entry by entry; holds iff it is zero.
+
+        Returns
+        -------
+        Verdict
+            ``steps`` holds ``("residual", matrix)``; on failure the witness is the simplified
+            residual.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> bool(fd.examples.paper_example().linearization.verify())
+        True
+        """
         s = self.system
         lhs = self.jacobian * (s.f + s.g * self.feedback)
         rhs = self.A * self.phi + self.B * sp.Matrix(self.v)
@@ -288,7 +393,34 @@ class Linearization(Frozen):
         return x
 
     def phi_numeric(self, x, params=None) -> np.ndarray:
-        """Φ(x) as a float array."""
+        """Φ(x) as a float array.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            A state.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+            z = Φ(x) (not checked for regularity; NaN outside the domain).
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            When x has the wrong shape or is not finite.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ex.linearization.phi_numeric(ex.x0).round(3).tolist()
+        [0.46, 0.2, 0.1, 0.2, 0.0]
+        """
         return self._phi(self._point(x), self.system.param_values(params))
 
     def _phi(self, x, pv) -> np.ndarray:
@@ -297,7 +429,40 @@ class Linearization(Frozen):
     def check_regular(self, x, params=None) -> None:
         """Raise if ``x`` is not a regular point: DomainError when Φ or its Jacobian is not real
         and finite there (outside the domain), SingularPointError when a factor of the singular
-        set vanishes there (within 10⁻¹⁰ relative) or a parameter factor vanishes."""
+        set vanishes there (within 10⁻¹⁰ relative) or a parameter factor vanishes.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            A state.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        None
+
+        Raises
+        ------
+        SingularPointError
+            When a factor of the singular set (or a parameter factor) vanishes at x.
+        DomainError
+            When Φ or DΦ is not real and finite at x.
+        DimensionError, NonFiniteError, ParameterError
+            When x or ``params`` is malformed.
+
+        Examples
+        --------
+        The singular set of Example 1 is 1 + x3 − w·x4 = 0:
+
+        >>> import fldisc as fd
+        >>> lin = fd.examples.paper_example().linearization
+        >>> lin.check_regular([0.5, 0.2, 0.1, 0.2, 0.0])
+        >>> lin.check_regular([0.0, 0.0, -1.0, 0.0, 0.0])
+        Traceback (most recent call last):
+        ...
+        fldisc.errors.SingularPointError: Example 1 extended by one integrator on u2: -w*x4 + x3 + 1 = 0 at x = [0.0, 0.0, -1.0, 0.0, 0.0]: the point lies on the singular set {-w*x4 + x3 + 1 = 0}
+        """
         self._check_regular(self._point(x), self.system.param_values(params))
 
     def _check_regular(self, x, pv) -> None:
@@ -306,7 +471,48 @@ class Linearization(Frozen):
     def inverse(self, z, guess, params=None, tol: float = 1e-13, maxiter: int = 50) -> np.ndarray:
         """Φ⁻¹(z) by Newton's method from ``guess``: the branch of the inverse through ``guess``
         (continued from it). Raises SingularPointError if DΦ is singular along the way and
-        ConvergenceError if the iteration does not reach ``tol`` (relative) within ``maxiter``."""
+        ConvergenceError if the iteration does not reach ``tol`` (relative) within ``maxiter``.
+
+        Parameters
+        ----------
+        z : array-like, (n,)
+            Linear coordinates.
+        guess : array-like, (n,)
+            A regular state near the wanted preimage.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        tol : float, optional
+            Converged when max|Φ(x) − z| ≤ tol·(1 + max|z|) (default 1e-13).
+        maxiter : int, optional
+            Newton updates allowed (default 50).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+            x with Φ(x) = z.
+
+        Raises
+        ------
+        NonFiniteError
+            When z is not finite or does not have n entries.
+        DimensionError
+            When ``guess`` has the wrong shape.
+        SingularPointError, DomainError
+            When ``guess`` is not a regular point, or DΦ is singular along the iteration.
+        ConvergenceError
+            When Newton's method does not converge.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> lin = ex.linearization
+        >>> x = lin.inverse(lin.phi_numeric(ex.x0), guess=ex.x0 + 0.01)
+        >>> bool(np.allclose(x, ex.x0))
+        True
+        """
         z = np.asarray(z, dtype=float)
         if z.shape != (self.system.n,) or not np.all(np.isfinite(z)):
             raise NonFiniteError(f"{self.system.name}: Φ⁻¹ needs a finite z of length {self.system.n}, "
@@ -341,7 +547,31 @@ class Linearization(Frozen):
     def inverse_expr(self, at) -> sp.ImmutableMatrix | None:
         """The closed-form Φ⁻¹(z) (in the symbols ``self.z``) on the branch through ``at``, or
         None when sympy finds no closed form. The branch is the solution that maps Φ(at) back to
-        ``at``. This is for reading; simulations follow Φ⁻¹ by Newton's method."""
+        ``at``. This is for reading; simulations follow Φ⁻¹ by Newton's method.
+
+        Parameters
+        ----------
+        at : sequence of n numbers
+            A state on the wanted branch.
+
+        Returns
+        -------
+        sympy ImmutableMatrix or None
+            Φ⁻¹(z), n×1 in ``self.z``; remembered per ``at``.
+
+        Raises
+        ------
+        DimensionError, NonFiniteError, InvalidInputError
+            When ``at`` has the wrong length, is not finite, or holds a non-number.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> inv = ex.linearization.inverse_expr(ex.x0)
+        >>> inv[:2, 0].T
+        Matrix([[z1 + z2**2, z2]])
+        """
         point = as_point(self.system.x, at, "at", "inverse_expr")
         key = ("inverse_expr", tuple(point.values()))
         return self._memoized(key, lambda: _singular.closed_form_inverse(self, tuple(point.values())))
@@ -353,11 +583,30 @@ class Linearization(Frozen):
         poles p_1..p_r, v_j = −(c_0 z_1 + … + c_{r−1} z_r) with Π(s − p_i) = s^r + c_{r−1}s^{r−1}
         + … + c_0.
 
+        Parameters
+        ----------
+        poles : number or sequence of n numbers
+            The closed-loop poles, chain by chain; one number is used for every pole.
+
+        Returns
+        -------
+        numpy.ndarray, (m, n)
+            The gain K (zero outside each chain's block).
+
+        Raises
+        ------
+        InvalidInputError
+            When there are not n finite poles, or a chain's poles are not closed under
+            conjugation.
+
         Examples
         --------
         >>> import fldisc as fd
-        >>> fd.examples.paper_example().linearization.pole_placement(-1).tolist()
+        >>> lin = fd.examples.paper_example().linearization
+        >>> lin.pole_placement(-1).tolist()
         [[-1.0, -3.0, -3.0, 0.0, 0.0], [0.0, 0.0, 0.0, -1.0, -2.0]]
+        >>> lin.pole_placement([-1, -2, -3, -1 + 1j, -1 - 1j]).tolist()   # s² + 2s + 2 on chain 2
+        [[-6.0, -11.0, -6.0, 0.0, 0.0], [0.0, 0.0, 0.0, -2.0, -2.0]]
         """
         n, m = self.system.n, self.system.m
         if isinstance(poles, (int, float, complex, np.number)) and not isinstance(poles, bool):
@@ -378,7 +627,34 @@ class Linearization(Frozen):
 
     def controller(self, K, params=None) -> "FeedbackLaw":
         """The state feedback μ(x) = α(x) + β(x)·K·Φ(x) (v = Kz) as a :class:`FeedbackLaw`;
-        ``params`` are the values of the system's parameters, if it has any."""
+        ``params`` are the values of the system's parameters, if it has any.
+
+        Parameters
+        ----------
+        K : array-like or sympy Matrix, (m, n)
+            The gain of v = Kz.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        FeedbackLaw
+
+        Raises
+        ------
+        DimensionError, NotSympyError, NonFiniteError
+            When K is not a finite m×n matrix of numbers.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> law = ex.linearization.controller(ex.linearization.pole_placement(-1))
+        >>> law(ex.x0).round(4).tolist()
+        [-1.3236, -0.1818]
+        """
         return FeedbackLaw(self, K, params)
 
     def __repr__(self) -> str:
@@ -391,7 +667,48 @@ class FeedbackLaw(Frozen):
 
     Calling it with a state (array of length n) returns the input (array of length m). ``expr``
     is the symbolic law in x, ``gain`` the m×n gain as a read-only float array, ``params`` the
-    parameter values it was built with.
+    parameter values it was built with. Usually built by :meth:`Linearization.controller`.
+
+    Parameters
+    ----------
+    lin : Linearization
+    K : array-like or sympy Matrix, (m, n)
+        The gain of v = Kz.
+    params : mapping, optional
+        Values of the system's parameters (required when it has any).
+
+    Attributes
+    ----------
+    linearization : Linearization
+    K : sympy ImmutableMatrix
+        The gain as given (exact).
+    gain : numpy.ndarray, (m, n)
+        The gain as read-only floats.
+    pv : tuple of float
+        The parameter values, in the order of ``system.params``.
+    params : dict
+        {symbol: value}.
+    expr : sympy ImmutableMatrix
+        The law in x.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``lin`` is not a Linearization.
+    DimensionError, NotSympyError, NonFiniteError
+        When K is not a finite m×n matrix of numbers.
+    ParameterError
+        When ``params`` is missing a value or holds a bad one.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> law = ex.controller
+    >>> law.gain.tolist()
+    [[-10.0, -10.0, -10.0, 0.0, 0.0], [0.0, 0.0, 0.0, -10.0, -10.0]]
+    >>> law(ex.x0).round(3).tolist()
+    [-7.236, -1.818]
     """
 
     def __init__(self, lin: Linearization, K, params=None):
@@ -411,6 +728,7 @@ class FeedbackLaw(Frozen):
 
     @cached_property
     def expr(self) -> sp.ImmutableMatrix:
+        """The law α(x) + β(x)·K·Φ(x) as an m×1 expression in x (entries cancelled)."""
         lin = self.linearization
         return sp.ImmutableMatrix(lin.feedback.subs(dict(zip(lin.v, self.K * lin.phi))).applyfunc(sp.cancel))
 
@@ -420,6 +738,30 @@ class FeedbackLaw(Frozen):
         return compile_matrix(self.expr, s.x, s.params)
 
     def __call__(self, x) -> np.ndarray:
+        """μ(x) at a regular state.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            When x has the wrong shape or is not finite.
+        SingularPointError, DomainError
+            When x is on the singular set or outside the domain of Φ.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ex.controller([0.0, 0.0, 0.0, 0.0, 0.0]).tolist()
+        [0.0, 0.0]
+        """
         x = self.linearization._point(x)
         self.linearization._check_regular(x, self.pv)
         return self._fun(x, self.pv)[:, 0]
@@ -433,6 +775,39 @@ def relative_degree(system: ControlAffineSystem, y, near: dict | None = None) ->
 
     r is the smallest k ≥ 1 such that the row L_g L_f^{k−1} y is not identically zero
     (generically, near ``near`` when given). Raises RelativeDegreeError if there is none up to n.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    y : sympy expression
+        The output, in the states (and parameters).
+    near : dict, optional
+        An operating point {symbol: number}: the rank tests sample near it.
+
+    Returns
+    -------
+    r : int
+    chain : list of sympy expressions
+        y, L_f y, …, L_f^r y (r + 1 entries, expanded).
+
+    Raises
+    ------
+    RelativeDegreeError
+        When L_g L_f^k y vanishes identically for every k < n.
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem.
+    NotSympyError
+        When y is not sympy.
+    UndecidedError
+        When no sampled point lies in the domain.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> plant = fd.examples.paper_example().system
+    >>> x1, x2, x3, x4 = plant.x
+    >>> fd.relative_degree(plant, x1 - x2**2)
+    (2, [x1 - x2**2, x2, x3])
     """
     system = require_system(system, "relative_degree")
     x = system.x
@@ -473,6 +848,14 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
         When the decoupling matrix Γ is singular everywhere.
     SingularPointError, DomainError
         When ``at`` lies on the singular set or outside the domain of Φ.
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem or ``outputs`` is not a list.
+    DimensionError
+        When there is not one output per input, or ``at`` has the wrong length.
+    ForeignSymbolError
+        When an output contains symbols that are neither states nor parameters.
+    ParameterError
+        When ``params`` is missing a value or holds a bad one.
 
     Examples
     --------
@@ -482,6 +865,14 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     >>> lin = fd.linearize_by_outputs(pend, [x1])
     >>> lin.phi.T, lin.feedback.T
     (Matrix([[x1, x2]]), Matrix([[v1 + sin(x1)]]))
+
+    The plant of Example 1 needs its compensator: its outputs do not reach n = 4.
+
+    >>> ex = fd.examples.paper_example()
+    >>> fd.linearize_by_outputs(ex.system, list(ex.outputs))
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.RelativeDegreeError: Example 1: the outputs [x1 - x2**2, x4] have relative degrees [2, 1], ...
     """
     system = require_system(system, "linearize_by_outputs")
     if isinstance(outputs, sp.MatrixBase):
