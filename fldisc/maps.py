@@ -48,7 +48,39 @@ class DiscretizationMap(Frozen):
 
     Subclasses describe the families above (:class:`AffineMap`) and lifts (:class:`LiftedMap`).
     The generic class holds explicit expressions ``R1``, ``R2`` in base-point symbols ``x`` and
-    fibre symbols ``v`` (fixed dimension n), e.g. for a map of one's own.
+    fibre symbols ``v`` (fixed dimension n), e.g. for a map of one's own. Its chart ψ is the
+    identity.
+
+    Parameters
+    ----------
+    R1, R2 : sympy Matrix or list
+        Columns of n expressions in ``x`` and ``v``.
+    x, v : sequence of sympy Symbol
+        The base-point and fibre symbols, n each.
+    name : str, optional
+        Used in messages (default ``"R"``).
+
+    Attributes
+    ----------
+    R1, R2 : sympy ImmutableMatrix
+    dim : int or None
+        The dimension n the map is defined on (None: any, for :class:`AffineMap`).
+    name : str
+
+    Raises
+    ------
+    DimensionError
+        When x and v have different lengths or R¹, R² are not columns of length n.
+
+    Examples
+    --------
+    A map of one's own, a discretization map that is not symmetric:
+
+    >>> import sympy as sp, fldisc as fd
+    >>> a, b = sp.symbols("a b")
+    >>> R = fd.DiscretizationMap([a - b / 2], [a + b / 2 + b**2], [a], [b], name="curved midpoint")
+    >>> bool(fd.is_discretization_map(R, 1)), bool(fd.is_symmetric(R))
+    (True, False)
     """
 
     name = "discretization map"
@@ -71,17 +103,82 @@ class DiscretizationMap(Frozen):
             raise DimensionError(f"{self.name} is defined on ℝ^{self.dim}, not on ℝ^{n}")
 
     def chart(self, x: sp.Matrix) -> sp.Matrix:
-        """ψ(x): the chart in which :meth:`images` are written (identity here)."""
+        """ψ(x): the chart in which :meth:`images` are written (identity here).
+
+        Parameters
+        ----------
+        x : sympy Matrix or list
+            A column of symbols or expressions.
+
+        Returns
+        -------
+        sympy Matrix
+            ψ(x); here x itself.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> fd.forward_euler_map().chart([sp.Symbol("y")])
+        Matrix([[y]])
+        """
         return sp.Matrix(x)
 
     def images(self, x: sp.Matrix, v: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
-        """(ψ(R¹(x, v)), ψ(R²(x, v))) for symbol (or expression) columns x and v."""
+        """(ψ(R¹(x, v)), ψ(R²(x, v))) for symbol (or expression) columns x and v.
+
+        Parameters
+        ----------
+        x, v : sympy Matrix
+            Base point and fibre vector, columns of length n.
+
+        Returns
+        -------
+        P1, P2 : sympy Matrix
+            The images in the chart ψ (for this class: R¹ and R² with x and v substituted).
+
+        Raises
+        ------
+        DimensionError
+            When the map is defined on another dimension.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> a, b, y, w = sp.symbols("a b y w")
+        >>> R = fd.DiscretizationMap([a], [a + b], [a], [b])
+        >>> R.images(sp.Matrix([y]), sp.Matrix([2 * w]))
+        (Matrix([[y]]), Matrix([[2*w + y]]))
+        """
         self._check_dim(len(x))
         sub = dict(zip(self._x + self._v, list(x) + list(v)))
         return sp.Matrix(self.R1).subs(sub, simultaneous=True), sp.Matrix(self.R2).subs(sub, simultaneous=True)
 
     def __call__(self, x, v) -> tuple[sp.Matrix, sp.Matrix]:
-        """R(x, v), symbolically (maps given in the identity chart)."""
+        """R(x, v), symbolically (maps given in the identity chart).
+
+        Parameters
+        ----------
+        x, v : sympy Matrix or list
+            Base point and fibre vector.
+
+        Returns
+        -------
+        R1, R2 : sympy Matrix
+
+        Raises
+        ------
+        DimensionError
+            When the lengths do not fit the map.
+        InvalidInputError
+            For a :class:`LiftedMap`, whose values need Φ⁻¹.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x, v = sp.symbols("x v")
+        >>> fd.midpoint_map()([x], [v])
+        (Matrix([[-v/2 + x]]), Matrix([[v/2 + x]]))
+        """
         return self.images(sp.Matrix(x), sp.Matrix(v))
 
     def __repr__(self) -> str:
@@ -94,6 +191,31 @@ class AffineMap(DiscretizationMap):
     The θ-family is a = −θ, b = 1 − θ. Its induced scheme of dx/dt = X collocates X at
     (1 − θ)x_k + θx_{k+1}, and that of the linear system dz/dt = Az + Bv is linear:
     z⁺ = A_h z + B_h v with A_h = (I − θhA)⁻¹(I + (1 − θ)hA), B_h = (I − θhA)⁻¹hB.
+
+    Defined on every ℝⁿ (``dim`` is None). The constructor does not check the axiom b − a = 1:
+    :func:`is_discretization_map` does, and every scheme builder calls it.
+
+    Parameters
+    ----------
+    a, b : number
+        The coefficients (made exact with ``sympy.nsimplify``).
+    name : str
+
+    Attributes
+    ----------
+    a, b : sympy Rational or number
+    theta : sympy number
+        θ = −a.
+    name : str
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> R = fd.AffineMap(-0.5, 0.5, "my midpoint")
+    >>> R.a, R.b, R.theta
+    (-1/2, 1/2, 1/2)
+    >>> bool(fd.is_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1))
+    False
     """
 
     def __init__(self, a, b, name: str):
@@ -108,6 +230,29 @@ class AffineMap(DiscretizationMap):
         return -self.a
 
     def images(self, x, v):
+        """(x + a·v, x + b·v): the images in the identity chart.
+
+        Parameters
+        ----------
+        x, v : sympy Matrix or list
+            Base point and fibre vector of the same length (any n).
+
+        Returns
+        -------
+        P1, P2 : sympy Matrix
+
+        Raises
+        ------
+        DimensionError
+            When x and v have different lengths.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x, v = sp.symbols("x v")
+        >>> fd.theta_map(0.25).images([x], [v])
+        (Matrix([[-v/4 + x]]), Matrix([[3*v/4 + x]]))
+        """
         x, v = sp.Matrix(x), sp.Matrix(v)
         if x.shape != v.shape:
             raise DimensionError(f"{self.name}: x and v of different lengths")
@@ -118,22 +263,88 @@ class AffineMap(DiscretizationMap):
 
 
 def forward_euler_map() -> AffineMap:
-    """R(x, v) = (x, x + v): induces the explicit Euler scheme."""
+    """R(x, v) = (x, x + v): induces the explicit Euler scheme.
+
+    Returns
+    -------
+    AffineMap
+        a = 0, b = 1 (θ = 0).
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> x, v = sp.symbols("x v")
+    >>> fd.forward_euler_map()([x], [v])
+    (Matrix([[x]]), Matrix([[v + x]]))
+    """
     return AffineMap(0, 1, "forward Euler map")
 
 
 def backward_euler_map() -> AffineMap:
-    """R(x, v) = (x − v, x): induces the implicit Euler scheme."""
+    """R(x, v) = (x − v, x): induces the implicit Euler scheme.
+
+    Returns
+    -------
+    AffineMap
+        a = −1, b = 0 (θ = 1).
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> x, v = sp.symbols("x v")
+    >>> fd.backward_euler_map()([x], [v])
+    (Matrix([[-v + x]]), Matrix([[x]]))
+    """
     return AffineMap(-1, 0, "backward Euler map")
 
 
 def midpoint_map() -> AffineMap:
-    """R(x, v) = (x − v/2, x + v/2): induces the implicit midpoint rule (symmetric)."""
+    """R(x, v) = (x − v/2, x + v/2): induces the implicit midpoint rule (symmetric).
+
+    Returns
+    -------
+    AffineMap
+        a = −1/2, b = 1/2 (θ = 1/2).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> R = fd.midpoint_map()
+    >>> R.theta, bool(fd.is_symmetric(R))
+    (1/2, True)
+    """
     return AffineMap(sp.Rational(-1, 2), sp.Rational(1, 2), "midpoint map")
 
 
 def theta_map(theta) -> AffineMap:
-    """R(x, v) = (x − θv, x + (1 − θ)v), θ ∈ [0, 1]."""
+    """R(x, v) = (x − θv, x + (1 − θ)v), θ ∈ [0, 1].
+
+    Parameters
+    ----------
+    theta : int, float or sympy Rational
+        θ ∈ [0, 1] (made exact with ``sympy.nsimplify``): 0 is the forward map, 1 the backward,
+        1/2 the midpoint.
+
+    Returns
+    -------
+    AffineMap
+        a = −θ, b = 1 − θ.
+
+    Raises
+    ------
+    InvalidInputError
+        When θ is not a number or lies outside [0, 1].
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> fd.theta_map(0.25).theta
+    1/4
+    >>> fd.theta_map(2)
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: theta_map: θ = 2 is outside [0, 1]
+    """
     if isinstance(theta, bool) or not isinstance(theta, (int, float, sp.Rational, sp.Float)):
         raise InvalidInputError(f"theta_map: θ must be a number in [0, 1], got {theta!r}")
     if not math.isfinite(float(theta)) or not (0 <= float(theta) <= 1):
@@ -146,6 +357,37 @@ class LiftedMap(DiscretizationMap):
     """(Φ⁻¹ × Φ⁻¹) ∘ R_Φ ∘ TΦ for a map R_Φ on the linear side and Φ = ``lin.phi`` (paper:
     ``dis_nonlin``). Written through its images in the chart Φ:
     Φ(R^i(ξ, v)) = R_Φ^i(Φ(ξ), DΦ(ξ)v).
+
+    Built by :func:`lift_map`. Its values themselves need Φ⁻¹, so calling it raises; use
+    :meth:`images` or a scheme's numeric step.
+
+    Parameters
+    ----------
+    inner : DiscretizationMap
+        R_Φ, the map on the linear coordinates.
+    lin : Linearization
+        Gives Φ and DΦ.
+
+    Attributes
+    ----------
+    inner : DiscretizationMap
+    linearization : Linearization
+    dim : int
+        n, the number of states of ``lin.system``.
+    name : str
+
+    Raises
+    ------
+    InvalidInputError
+        When ``inner`` is not a DiscretizationMap or ``lin`` not a Linearization.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> RM = fd.lift_map(fd.forward_euler_map(), ex.linearization)
+    >>> RM.dim, bool(fd.is_discretization_map(RM, 5))
+    (5, True)
     """
 
     def __init__(self, inner: DiscretizationMap, lin):
@@ -166,15 +408,84 @@ class LiftedMap(DiscretizationMap):
         return sp.Matrix(expr).subs(dict(zip(self._xi, x)), simultaneous=True)
 
     def chart(self, x):
+        """ψ(x) = Φ(x): the images of a lift are written in the chart Φ.
+
+        Parameters
+        ----------
+        x : sympy Matrix or list
+            A column of n symbols or expressions substituted for the states.
+
+        Returns
+        -------
+        sympy Matrix
+            Φ(x).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> RM = fd.lift_map(fd.forward_euler_map(), ex.linearization)
+        >>> RM.chart(ex.extended.x).T
+        Matrix([[x1 - x2**2, x2, w*x4 + x3, x4, w*x3 + w]])
+        """
         return self._on(sp.Matrix(x), self.linearization.phi)
 
     def images(self, x, v):
+        """(R_Φ¹(Φ(x), DΦ(x)v), R_Φ²(Φ(x), DΦ(x)v)): the values of the lift under Φ.
+
+        Parameters
+        ----------
+        x, v : sympy Matrix or list
+            Base point and fibre vector, columns of length n.
+
+        Returns
+        -------
+        P1, P2 : sympy Matrix
+
+        Raises
+        ------
+        DimensionError
+            When x does not have n entries.
+
+        Examples
+        --------
+        On the first two coordinates of Example 1, Φ = (x1 − x2², x2), DΦv = (v1 − 2x2v2, v2):
+
+        >>> import sympy as sp, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> RM = fd.lift_map(fd.forward_euler_map(), ex.linearization)
+        >>> v = sp.Matrix(sp.symbols("v1:6"))
+        >>> P1, P2 = RM.images(ex.extended.x, v)
+        >>> P2[:2, 0].T
+        Matrix([[v1 - 2*v2*x2 + x1 - x2**2, v2 + x2]])
+        """
         x, v = sp.Matrix(x), sp.Matrix(v)
         self._check_dim(len(x))
         z = self.chart(x)
         return self.inner.images(z, self._on(x, self.linearization.jacobian) * v)
 
     def __call__(self, x, v):
+        """Always raises: the values of the lift need Φ⁻¹ (use :meth:`images`).
+
+        Parameters
+        ----------
+        x, v : object
+            Ignored.
+
+        Raises
+        ------
+        InvalidInputError
+            Always.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fd.lift_map(fd.forward_euler_map(), ex.linearization)(ex.x0, ex.x0)
+        Traceback (most recent call last):
+        ...
+        fldisc.errors.InvalidInputError: lift of the forward Euler map through Φ: its values need Φ⁻¹; ...
+        """
         raise InvalidInputError(f"{self.name}: its values need Φ⁻¹; use .images() (the values "
                                 f"under Φ) or a scheme's numeric step")
 
@@ -183,7 +494,35 @@ class LiftedMap(DiscretizationMap):
 
 
 def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
-    """The lift (Φ⁻¹ × Φ⁻¹) ∘ R ∘ TΦ of a map R on the linear coordinates (paper: ``r_lift``)."""
+    """The lift (Φ⁻¹ × Φ⁻¹) ∘ R ∘ TΦ of a map R on the linear coordinates (paper: ``r_lift``).
+
+    By Proposition ``r_lift`` the lift of a discretization map through a diffeomorphism is a
+    discretization map; :func:`is_discretization_map` confirms it symbolically.
+
+    Parameters
+    ----------
+    R : DiscretizationMap
+        The map on the linear side.
+    lin : Linearization
+        Gives Φ.
+
+    Returns
+    -------
+    LiftedMap
+
+    Raises
+    ------
+    InvalidInputError
+        When R is not a DiscretizationMap or ``lin`` not a Linearization.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> RM = fd.lift_map(fd.midpoint_map(), ex.linearization)
+    >>> RM, bool(fd.is_discretization_map(RM, 5))
+    (LiftedMap(midpoint map), True)
+    """
     return LiftedMap(R, lin)
 
 
@@ -197,13 +536,31 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
 
     The witness of a failure is ``("axiom (i)", residual)`` or ``("axiom (ii)", residual)``.
 
+    Parameters
+    ----------
+    R : DiscretizationMap
+    n : int
+        The dimension, ≥ 1. A map with a fixed other dimension fails (witness
+        ``("dimension", n)``).
+
+    Returns
+    -------
+    Verdict
+        ``steps`` holds the simplified residuals of the axioms checked.
+
+    Raises
+    ------
+    InvalidInputError
+        When R is not a DiscretizationMap or n is not an integer ≥ 1.
+
     Examples
     --------
     >>> import fldisc as fd
     >>> bool(fd.is_discretization_map(fd.midpoint_map(), 3))
     True
-    >>> bool(fd.is_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1))
-    False
+    >>> v = fd.is_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1)
+    >>> bool(v), v.witness
+    (False, ('axiom (ii)', Matrix([[2]])))
     """
     _require_map(R, "is_discretization_map")
     n = as_count(n, "the dimension n", "is_discretization_map")
@@ -236,14 +593,69 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
 
 
 def require_discretization_map(R: DiscretizationMap, n: int) -> None:
-    """Raise NotADiscretizationMapError naming the map and the failing axiom."""
+    """Raise NotADiscretizationMapError naming the map and the failing axiom.
+
+    Parameters
+    ----------
+    R : DiscretizationMap
+    n : int
+        The dimension.
+
+    Returns
+    -------
+    None
+        When both axioms hold (see :func:`is_discretization_map`).
+
+    Raises
+    ------
+    NotADiscretizationMapError
+        When an axiom fails on ℝⁿ (or R is defined on another dimension).
+    InvalidInputError
+        When R is not a DiscretizationMap or n is not an integer ≥ 1.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.maps import require_discretization_map
+    >>> require_discretization_map(fd.midpoint_map(), 2)
+    >>> require_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1)
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.NotADiscretizationMapError: x + 2v: axiom (ii) fails, T R² − T R¹ ≠ id at the zero section
+    """
     verdict = is_discretization_map(R, n)
     if not verdict:
         raise NotADiscretizationMapError(verdict.reason)
 
 
 def is_symmetric(R: DiscretizationMap, n: int | None = None) -> Verdict:
-    """Whether R(x, −v) = (R²(x, v), R¹(x, v)), decided on the images (symbolic)."""
+    """Whether R(x, −v) = (R²(x, v), R¹(x, v)), decided on the images (symbolic).
+
+    Parameters
+    ----------
+    R : DiscretizationMap
+    n : int, optional
+        The dimension (default: the map's own, else 2; an :class:`AffineMap` is symmetric on
+        every ℝⁿ iff it is on ℝ²).
+
+    Returns
+    -------
+    Verdict
+        On failure the witness is the residual (R(x, −v) − (R², R¹)) stacked in one column.
+
+    Raises
+    ------
+    InvalidInputError
+        When R is not a DiscretizationMap or n is not an integer ≥ 1.
+    DimensionError
+        When R is defined on another dimension than n.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> bool(fd.is_symmetric(fd.midpoint_map())), bool(fd.is_symmetric(fd.forward_euler_map()))
+    (True, False)
+    """
     _require_map(R, "is_symmetric")
     n = as_count(n or R.dim or 2, "the dimension n", "is_symmetric")
     x, v = _vec("x", n), _vec("dx", n)
