@@ -36,7 +36,35 @@ from ..systems import ControlAffineSystem
 
 
 def step_value(h, owner: str) -> float:
-    """A numeric step: a positive finite number (StepSizeError otherwise)."""
+    """A numeric step: a positive finite number (StepSizeError otherwise).
+
+    Parameters
+    ----------
+    h : real number or sympy number
+        The step.
+    owner : str
+        Named in the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    StepSizeError
+        When h is not a real number (a bool, a string, a symbol), or is not positive and finite.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.schemes import step_value
+    >>> step_value(sp.Rational(1, 10), "doc")
+    0.1
+    >>> step_value(0, "doc")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.StepSizeError: doc: the step h = 0.0 is not a positive finite number
+    """
     if isinstance(h, sp.Basic) and h.is_number:
         h = float(h)
     if isinstance(h, bool) or not isinstance(h, numbers.Real):
@@ -50,7 +78,38 @@ def step_value(h, owner: str) -> float:
 def check_step(h, owner: str = "scheme", taken: set[str] = frozenset()) -> tuple[sp.Symbol, float | None]:
     """Validate a step: a positive symbol (kept, and it must not be one of the system's symbols,
     whose names are ``taken``), or a positive finite number (then a fresh symbol named h, or h_,
-    … when h is taken). Returns (symbol, value or None)."""
+    … when h is taken). Returns (symbol, value or None).
+
+    Parameters
+    ----------
+    h : sympy Symbol or real number
+        A symbol declared ``positive=True``, or a positive finite number.
+    owner : str, optional
+        Named in messages.
+    taken : set of str, optional
+        Names the step symbol must avoid (the system's symbols).
+
+    Returns
+    -------
+    symbol : sympy Symbol
+        ``h`` itself, or a fresh positive symbol for a number.
+    value : float or None
+        The number, or None for a symbolic step.
+
+    Raises
+    ------
+    StepSizeError
+        When a symbol is not declared positive, or a number is not positive and finite.
+    SymbolClashError
+        When the step symbol's name is in ``taken``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.schemes import check_step
+    >>> check_step(sp.Symbol("dt", positive=True)), check_step(0.1, taken={"h"})
+    ((dt, None), (h_, 0.1))
+    """
     if isinstance(h, sp.Symbol):
         if h.is_positive is not True:
             raise StepSizeError(f"{owner}: the step symbol {h} must be declared positive=True")
@@ -81,17 +140,63 @@ class DiscreteSystem(Frozen):
         The step symbol the expressions are written in.
     F : column, optional
         The explicit right-hand side in (x, u, h, params).
-    residual, x_next, aux : optional
-        The implicit form: residual(x_k, x_next, aux, u_k) = 0 with unknowns (x_next, aux).
+    residual : column, optional
+        The implicit form: residual(x_k, x_next, aux, u_k) = 0 with unknowns (x_next, aux);
+        by default x_next − F.
+    x_next : sequence of sympy Symbol, optional
+        The next-state unknowns (default: fresh symbols named <x_i>_next).
+    aux : sequence of sympy Symbol, optional
+        Further unknowns (a base point y), default none.
     guess : column, optional
         The start of Newton's method for the unknowns (default: the explicit-Euler step).
     h_value : float, optional
         The numeric step used when a method is not given one.
-    name : str
-    tol, maxiter : Newton's tolerance (relative) and iteration limit.
+    name : str, optional
+    tol : float, optional
+        Newton's tolerance, relative to 1 + max|x_k| (default 1e-14).
+    maxiter : int, optional
+        Newton's iteration limit (default 30).
 
-    Attributes: ``x``, ``u``, ``params``, ``h``, ``h_value``, ``F`` (or None), ``residual``,
-    ``unknowns`` = (x_next, aux), ``guess``, ``system``, ``name``. Immutable.
+    Attributes
+    ----------
+    system : ControlAffineSystem
+    x, u, params : tuple of sympy Symbol
+        The system's states, inputs and parameters.
+    h : sympy Symbol
+    h_value : float or None
+    F : sympy ImmutableMatrix or None
+        The explicit map (None for an implicit scheme).
+    residual : sympy ImmutableMatrix
+    x_next, aux, unknowns : tuple of sympy Symbol
+        ``unknowns`` = x_next + aux.
+    guess : sympy ImmutableMatrix
+    n, m : int
+    is_explicit : bool
+    chart_form : tuple or None
+    name : str
+
+    Raises
+    ------
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem, or neither F nor a residual is given.
+    StepSizeError
+        When h is not a positive Symbol, or ``h_value`` is not a positive finite number.
+    DimensionError
+        When the residual does not have one row per unknown.
+
+    Examples
+    --------
+    An explicit scheme written by hand:
+
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+    >>> h = sp.Symbol("h", positive=True)
+    >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+    >>> d = fd.DiscreteSystem(pend, h, F=[x1 + h * x2, x2 + h * (u - sp.sin(x1))], h_value=0.1)
+    >>> d.unknowns, d.is_explicit
+    ((x1_next, x2_next), True)
+    >>> d.step([0.0, 1.0], [0.5]).tolist()
+    [0.1, 1.05]
     """
 
     def __init__(self, system: ControlAffineSystem, h, *, F=None, residual=None, x_next=None,
@@ -130,18 +235,22 @@ class DiscreteSystem(Frozen):
 
     @property
     def n(self) -> int:
+        """Number of states."""
         return len(self.x)
 
     @property
     def m(self) -> int:
+        """Number of inputs."""
         return len(self.u)
 
     @property
     def unknowns(self) -> tuple:
+        """The unknowns of one step: x_next, then aux (a base point, for some implicit schemes)."""
         return self.x_next + self.aux
 
     @property
     def is_explicit(self) -> bool:
+        """Whether the scheme has an explicit map F (x_{k+1} = F(x_k, u_k) in the identity chart)."""
         return self.F is not None
 
     @property
@@ -187,7 +296,51 @@ class DiscreteSystem(Frozen):
     def solve_step(self, x, u, h=None, params=None, start=None) -> np.ndarray:
         """All unknowns (x_{k+1}, y) of one step, by Newton's method on the residual (analytic
         Jacobian; from ``start``, by default the explicit-Euler guess). Raises ConvergenceError
-        or SingularPointError naming the point."""
+        or SingularPointError naming the point.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            x_k.
+        u : array-like, (m,)
+            u_k.
+        h : float, optional
+            The step (default: ``h_value``).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        start : array-like, optional
+            Newton's start for all unknowns.
+
+        Returns
+        -------
+        numpy.ndarray
+            The unknowns in the order of :attr:`unknowns`.
+
+        Raises
+        ------
+        ConvergenceError
+            When Newton's method does not converge.
+        SingularPointError
+            When the Jacobian of the residual is singular on the way.
+        DimensionError, NonFiniteError
+            When x or u has the wrong shape or is not finite.
+        StepSizeError
+            When h is missing for a symbolic step, or is not positive and finite.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        The implicit midpoint rule: unknowns x_{k+1} and the base point y = (x_k + x_{k+1})/2.
+
+        >>> import numpy as np, sympy as sp, fldisc as fd
+        >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+        >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+        >>> mid = fd.induced_scheme(pend, fd.midpoint_map(), 0.1)
+        >>> w = mid.solve_step([0.1, 0.0], [0.0])
+        >>> mid.unknowns, bool(np.allclose(w[2:], (w[:2] + [0.1, 0.0]) / 2))
+        ((x1_next, x2_next, x1_base, x2_base), True)
+        """
         return self._solve(*self._args(x, u, h, params), start)
 
     def _solve(self, x, u, hv, pv, start=None, admissible=None) -> np.ndarray:
@@ -201,7 +354,52 @@ class DiscreteSystem(Frozen):
                                f"h = {hv}")
 
     def step(self, x, u, h=None, params=None) -> np.ndarray:
-        """x_{k+1} from x_k and u_k (numeric)."""
+        """x_{k+1} from x_k and u_k (numeric).
+
+        Explicit schemes evaluate F; implicit ones solve the residual by Newton's method (see
+        :meth:`solve_step`).
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            x_k.
+        u : array-like, (m,)
+            u_k.
+        h : float, optional
+            The step (default: ``h_value``).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+
+        Raises
+        ------
+        DomainError
+            When an explicit step is not finite (outside the domain of the scheme).
+        ConvergenceError, SingularPointError
+            When Newton's method fails on an implicit step.
+        DimensionError, NonFiniteError
+            When x or u has the wrong shape or is not finite.
+        StepSizeError
+            When h is missing for a symbolic step, or is not positive and finite.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+        >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+        >>> euler = fd.euler_discretization(pend, sp.Symbol("dt", positive=True))
+        >>> euler.step([0.1, 0.0], [0.0], h=0.1).round(6).tolist()
+        [0.1, -0.009983]
+        >>> euler.step([0.1, 0.0], [0.0])
+        Traceback (most recent call last):
+        ...
+        fldisc.errors.StepSizeError: Euler scheme of system: h is symbolic here; pass a numeric h
+        """
         return self._step(*self._args(x, u, h, params))
 
     def _step(self, x, u, hv, pv) -> np.ndarray:
@@ -216,7 +414,25 @@ class DiscreteSystem(Frozen):
 
     def to_control(self, params=None, name: str | None = None):
         """This scheme as a python-control ``NonlinearIOSystem`` with ``dt = h`` (see
-        :func:`fldisc.interop.to_control`)."""
+        :func:`fldisc.interop.to_control`).
+
+        Parameters
+        ----------
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        name : str, optional
+            The name of the I/O system.
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Discrete time, ``dt`` = the scheme's numeric step; states x, inputs u.
+
+        Raises
+        ------
+        ImportError
+            When python-control (the optional extra) or :mod:`fldisc.interop` is not available.
+        """
         from ..interop import discrete_to_control
 
         return discrete_to_control(self, params, name)
@@ -231,13 +447,35 @@ def euler_discretization(system: ControlAffineSystem, h) -> DiscreteSystem:
 
     ``h`` is a positive sympy Symbol (kept: ``dt`` stays ``dt``) or a positive number.
 
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    h : sympy Symbol or float
+        A symbol declared positive, or a positive number (then a fresh symbol named h, or h_
+        when a state is called h, with ``h_value`` = the number).
+
+    Returns
+    -------
+    DiscreteSystem
+        Explicit, with F = x + h(f + gu), entries expanded.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem.
+    StepSizeError
+        When h is not a positive symbol or a positive finite number.
+    SymbolClashError
+        When the step symbol is also one of the system's symbols.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
     >>> alt, vel, thrust = sp.symbols("h v u", real=True)   # a state named h
     >>> lander = fd.ControlAffineSystem([alt, vel], [vel, -1], [[0], [1]], [thrust])
-    >>> fd.euler_discretization(lander, 0.01).step([100, 0], [1]).tolist()
-    [100.0, 0.0]
+    >>> euler = fd.euler_discretization(lander, 0.01)
+    >>> euler.h, euler.step([100, 0], [1]).tolist()
+    (h_, [100.0, 0.0])
     """
     if not isinstance(system, ControlAffineSystem):
         raise InvalidInputError(f"euler_discretization: expected a ControlAffineSystem, got {type(system).__name__}")
@@ -253,7 +491,39 @@ def _subs(expr, old, new):
 
 def induced_parts(system, R: DiscretizationMap, hs: sp.Symbol) -> dict:
     """The residual, unknowns and explicit form of the scheme R induces on ``system`` with step
-    symbol ``hs`` (``target`` is ψ(x_{k+1}) as an expression when the base point is x_k)."""
+    symbol ``hs`` (``target`` is ψ(x_{k+1}) as an expression when the base point is x_k).
+
+    With P the images of R in its chart ψ and y the base point: when P¹(y, ·) ≡ ψ(y) the base
+    point is x_k and ψ(x_{k+1}) = P²(x_k, hX(x_k, u_k)) (explicit in the chart, and explicit
+    outright when ψ is the identity); when P²(y, ·) ≡ ψ(y) it is x_{k+1}; otherwise y is a
+    further unknown.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    R : DiscretizationMap
+        Not checked against the axioms here (see :func:`induced_scheme`).
+    hs : sympy Symbol
+        The step symbol.
+
+    Returns
+    -------
+    dict
+        ``residual``, ``x_next`` and ``aux`` (the keyword arguments of :class:`DiscreteSystem`);
+        when the base point is x_k also ``F`` (None unless ψ is the identity) and ``target``.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> from fldisc.schemes import induced_parts
+    >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+    >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+    >>> h = sp.Symbol("h", positive=True)
+    >>> sorted(induced_parts(pend, fd.forward_euler_map(), h))
+    ['F', 'aux', 'residual', 'target', 'x_next']
+    >>> induced_parts(pend, fd.backward_euler_map(), h)["residual"].T
+    Matrix([[-h*x2_next - x1 + x1_next, -h*(u - sin(x1_next)) - x2 + x2_next]])
+    """
     taken = system.symbol_names | {hs.name}
     x = sp.Matrix(system.x)
     xn = _suffixed(system.x, "_next", taken)
@@ -276,7 +546,40 @@ def induced_parts(system, R: DiscretizationMap, hs: sp.Symbol) -> dict:
 
 def induced_scheme(system: ControlAffineSystem, R: DiscretizationMap, h) -> DiscreteSystem:
     """The scheme R induces on dx/dt = f + gu (paper: ``first_desc``); R must be a
-    discretization map (checked; NotADiscretizationMapError names the failing axiom)."""
+    discretization map (checked; NotADiscretizationMapError names the failing axiom).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    R : DiscretizationMap
+    h : sympy Symbol or float
+        A positive symbol (kept) or a positive number.
+
+    Returns
+    -------
+    DiscreteSystem
+        Explicit for the forward map; implicit otherwise, with the base point as further
+        unknowns when it is neither x_k nor x_{k+1} (Newton starts from the Euler step and the
+        midpoint of x_k and it).
+
+    Raises
+    ------
+    NotADiscretizationMapError
+        When R violates an axiom on ℝⁿ.
+    InvalidInputError
+        When ``system`` or R is of the wrong type.
+    StepSizeError, SymbolClashError
+        When h is not a valid step, or its symbol is one of the system's.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+    >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+    >>> back = fd.induced_scheme(pend, fd.backward_euler_map(), 0.1)
+    >>> back.is_explicit, back.step([0.1, 0.0], [0.0]).round(6).tolist()
+    (False, [0.099012, -0.009885])
+    """
     if not isinstance(system, ControlAffineSystem):
         raise InvalidInputError(f"induced_scheme: expected a ControlAffineSystem, got {type(system).__name__}")
     _require_map(R, "induced_scheme")
@@ -294,8 +597,27 @@ def induced_scheme(system: ControlAffineSystem, R: DiscretizationMap, h) -> Disc
 
 def linear_form(R, A, B, h=None) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
     """(A_h, B_h) of the scheme the θ-map R induces on dz/dt = Az + Bv:
-    A_h = (I − θhA)⁻¹(I + (1 − θ)hA), B_h = (I − θhA)⁻¹hB, in the step symbol ``h`` (default: a
-    fresh positive symbol named h).
+    A_h = (I − θhA)⁻¹(I + (1 − θ)hA), B_h = (I − θhA)⁻¹hB, in the step symbol ``h`` (default:
+    ``sympy.Symbol("h", positive=True)``).
+
+    Parameters
+    ----------
+    R : AffineMap
+        A θ-family map.
+    A, B : sympy Matrix or array-like
+        n×n and n×m.
+    h : sympy Symbol or number, optional
+        The step.
+
+    Returns
+    -------
+    A_h, B_h : sympy ImmutableMatrix
+        Entries expanded.
+
+    Raises
+    ------
+    InvalidInputError
+        When R is not an AffineMap.
 
     Examples
     --------
@@ -304,6 +626,8 @@ def linear_form(R, A, B, h=None) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix
     >>> Ah, Bh = fd.linear_form(fd.forward_euler_map(), A, B)
     >>> Ah.tolist(), Bh.tolist()
     ([[1, h], [0, 1]], [[0], [h]])
+    >>> fd.linear_form(fd.midpoint_map(), A, B)[1].tolist()
+    [[h**2/2], [h]]
     """
     from ..maps import AffineMap
 
@@ -320,7 +644,31 @@ def linear_form(R, A, B, h=None) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix
 
 def linear_form_numeric(theta: float, A, B, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(A_h, B_h) numerically, by ``scipy.signal.cont2discrete`` with the generalized bilinear
-    transform of parameter α = θ — the same formula as :func:`linear_form`."""
+    transform of parameter α = θ — the same formula as :func:`linear_form`.
+
+    Parameters
+    ----------
+    theta : float
+        θ ∈ [0, 1].
+    A, B : array-like
+        n×n and n×m.
+    h : float
+        The step.
+
+    Returns
+    -------
+    A_h, B_h : numpy.ndarray
+        (n, n) and (n, m).
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> from fldisc.schemes import linear_form_numeric
+    >>> A, B = fd.brunovsky([2])
+    >>> Ah, Bh = linear_form_numeric(0.5, np.array(A, float), np.array(B, float), 0.1)
+    >>> Ah.round(6).tolist(), Bh.round(6).tolist()
+    ([[1.0, 0.1], [0.0, 1.0]], [[0.005], [0.1]])
+    """
     from scipy.signal import cont2discrete
 
     A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
@@ -337,6 +685,33 @@ def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h)
 
     For the forward map it is ξ_{k+1} = Φ⁻¹(Φ(ξ_k) + h DΦ(ξ_k)(F(ξ_k) + G(ξ_k)μ_k))
     (paper: ``ex1_disc_nonlin``), solved numerically for ξ_{k+1} by Newton on Φ.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        The (extended) system, F + Gμ.
+    lin : Linearization
+        A linearization of ``system`` (gives Φ, α, β, A, B).
+    R : AffineMap
+        The θ-family map on the linear side (forward, backward, midpoint, ``theta_map``).
+    h : sympy Symbol or float
+        A positive symbol (kept) or a positive number.
+
+    Returns
+    -------
+    FLScheme
+        In z = Φ(ξ) and with its discrete feedback, z_{k+1} = A_h z_k + B_h v_k (see
+        :meth:`FLScheme.certificate`).
+
+    Raises
+    ------
+    InvalidInputError
+        When the arguments are of the wrong types, ``lin`` linearizes another system, or R is
+        not an :class:`~fldisc.maps.AffineMap`.
+    NotADiscretizationMapError
+        When R violates an axiom.
+    StepSizeError, SymbolClashError
+        When h is not a valid step, or its symbol is one of the system's (or v, z).
 
     Examples
     --------
