@@ -32,6 +32,47 @@ class FLScheme(DiscreteSystem):
     Φ(y_k) = (I − θhA)⁻¹(Φ(ξ_k) + θhBv_k). For θ = 0 (forward map) y_k = ξ_k and the feedback is
     the paper's μ_k = α(ξ_k) + β(ξ_k)v_k; for θ ≠ 0 that formula is not exact (see
     :meth:`certificate` with ``feedback="paper"``).
+
+    Built by :func:`~fldisc.schemes.fl_discretization`, which checks the arguments.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        The (extended) system.
+    lin : Linearization
+    R : AffineMap
+        R_Φ, the θ-map on the linear side.
+    lifted : LiftedMap
+        Its lift through Φ.
+    hs : sympy Symbol
+        The step symbol.
+    hv : float or None
+        The numeric step.
+    parts : dict
+        The induced scheme's parts (:func:`~fldisc.schemes.induced_parts` of ``lifted``).
+    name : str
+
+    Attributes
+    ----------
+    linearization : Linearization
+    inner_map : AffineMap
+    lifted_map : LiftedMap
+    linear_form : tuple of sympy ImmutableMatrix
+        (A_h, B_h) in the step symbol.
+    theta : sympy number
+        θ of the inner map.
+    image_form : sympy ImmutableMatrix or None
+        Φ(ξ_{k+1}) in (ξ_k, μ_k), for the forward map.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> mid = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+    >>> mid.theta, mid.is_explicit, len(mid.unknowns)
+    (1/2, False, 10)
+    >>> mid.linear_form[1][:3, 0].T
+    Matrix([[h**3/4, h**2/2, h]])
     """
 
     def __init__(self, system, lin, R, lifted, hs, hv, parts, name):
@@ -48,11 +89,37 @@ class FLScheme(DiscreteSystem):
 
     @property
     def theta(self):
+        """θ of the inner map R_Φ (0 forward, 1/2 midpoint, 1 backward)."""
         return self.inner_map.theta
 
     def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
         """(A_h, B_h) as float arrays at the step ``h`` (default: the scheme's), from
-        ``scipy.signal.cont2discrete`` (generalized bilinear transform, α = θ)."""
+        ``scipy.signal.cont2discrete`` (generalized bilinear transform, α = θ).
+
+        Parameters
+        ----------
+        h : float, optional
+            The step (default: ``h_value``).
+
+        Returns
+        -------
+        A_h, B_h : numpy.ndarray
+            (n, n) and (n, m).
+
+        Raises
+        ------
+        StepSizeError
+            When h is missing for a symbolic step, or is not positive and finite.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> Ah, Bh = fwd.linear_matrices()
+        >>> Ah[:3, :3].tolist(), Bh[2].tolist()
+        ([[1.0, 0.01, 0.0], [0.0, 1.0, 0.01], [0.0, 0.0, 1.0]], [0.01, 0.0])
+        """
         lin = self.linearization
         return linear_form_numeric(float(self.theta), np.array(lin.A, float), np.array(lin.B, float),
                                    self._h(h))
@@ -82,7 +149,43 @@ class FLScheme(DiscreteSystem):
 
     def base_point(self, xi, v, h=None, params=None) -> np.ndarray:
         """y_k = Φ⁻¹((I − θhA)⁻¹(Φ(ξ_k) + θhBv_k)), the point where the scheme evaluates F + Gμ
-        (Newton on Φ from ξ_k: the branch of Φ⁻¹ continued from ξ_k)."""
+        (Newton on Φ from ξ_k: the branch of Φ⁻¹ continued from ξ_k).
+
+        Parameters
+        ----------
+        xi : array-like, (n,)
+            ξ_k.
+        v : array-like, (m,)
+            v_k.
+        h : float, optional
+            The step (default: ``h_value``).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+            y_k (ξ_k itself for θ = 0).
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            When ξ or v has the wrong shape or is not finite.
+        SingularPointError, DomainError
+            When ξ_k is not regular, or DΦ is singular along Newton's method.
+        ConvergenceError
+            When Newton's method for Φ⁻¹ does not converge.
+        StepSizeError, ParameterError
+            When h or ``params`` is missing or bad.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> mid = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+        >>> mid.base_point(ex.x0, [0.1, -0.2]).round(4).tolist()
+        [0.5012, 0.2005, 0.1007, 0.2, -0.0009]
+        """
         xi, v = self._xv(xi, v)
         return self._base_point(xi, v, self._h(h), self.system.param_values(params, self.name))
 
@@ -94,7 +197,48 @@ class FLScheme(DiscreteSystem):
         return lin._inverse(zeta, xi, pv)
 
     def feedback(self, xi, v, h=None, params=None) -> np.ndarray:
-        """μ_k = α(y_k) + β(y_k)v_k: the input that makes z_{k+1} = A_h z_k + B_h v_k exactly."""
+        """μ_k = α(y_k) + β(y_k)v_k: the input that makes z_{k+1} = A_h z_k + B_h v_k exactly.
+
+        Parameters
+        ----------
+        xi : array-like, (n,)
+            ξ_k.
+        v : array-like, (m,)
+            v_k.
+        h : float, optional
+            The step (default: ``h_value``).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+            μ_k, with y_k from :meth:`base_point`.
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k or y_k is not a regular point.
+        ConvergenceError
+            When Newton's method for the base point does not converge.
+        DimensionError, NonFiniteError, StepSizeError, ParameterError
+            When an argument is malformed.
+
+        Examples
+        --------
+        One step of the lifted midpoint scheme under this feedback lands exactly on
+        A_h z_k + B_h v_k:
+
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> lin = ex.linearization
+        >>> mid = fd.fl_discretization(ex.extended, lin, fd.midpoint_map(), 0.01)
+        >>> v = np.array([0.1, -0.2])
+        >>> xi1 = mid.step(ex.x0, mid.feedback(ex.x0, v))
+        >>> Ah, Bh = mid.linear_matrices()
+        >>> bool(np.allclose(lin.phi_numeric(xi1), Ah @ lin.phi_numeric(ex.x0) + Bh @ v, rtol=0, atol=1e-12))
+        True
+        """
         xi, v = self._xv(xi, v)
         return self._feedback(xi, v, self._h(h), self.system.param_values(params, self.name))
 
@@ -104,7 +248,42 @@ class FLScheme(DiscreteSystem):
         return self._law(y, v, pv)[:, 0]
 
     def paper_feedback(self, xi, v, params=None) -> np.ndarray:
-        """μ_k = α(ξ_k) + β(ξ_k)v_k, the feedback as the paper states it for every map."""
+        """μ_k = α(ξ_k) + β(ξ_k)v_k, the feedback as the paper states it for every map.
+
+        Exact (equal to :meth:`feedback`) only for the forward map.
+
+        Parameters
+        ----------
+        xi : array-like, (n,)
+            ξ_k.
+        v : array-like, (m,)
+            v_k.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k is not a regular point.
+        DimensionError, NonFiniteError, ParameterError
+            When an argument is malformed.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> mid = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+        >>> v = [0.1, -0.2]
+        >>> bool((fwd.paper_feedback(ex.x0, v) == fwd.feedback(ex.x0, v)).all())
+        True
+        >>> bool((mid.paper_feedback(ex.x0, v) == mid.feedback(ex.x0, v)).all())
+        False
+        """
         xi, v = self._xv(xi, v)
         pv = self.system.param_values(params, self.name)
         self.linearization._check_regular(xi, pv)
@@ -112,7 +291,31 @@ class FLScheme(DiscreteSystem):
 
     def explicit_form(self, at) -> sp.ImmutableMatrix | None:
         """For the forward map, ξ_{k+1} = Φ⁻¹(Φ(ξ_k) + h DΦ(ξ_k)(F + Gμ_k)) in closed form, on the
-        branch of Φ⁻¹ through ``at`` (None when sympy finds no closed-form Φ⁻¹ or θ ≠ 0)."""
+        branch of Φ⁻¹ through ``at`` (None when sympy finds no closed-form Φ⁻¹ or θ ≠ 0).
+
+        Parameters
+        ----------
+        at : sequence of n numbers
+            A state on the wanted branch of Φ⁻¹.
+
+        Returns
+        -------
+        sympy ImmutableMatrix or None
+            ξ_{k+1} in (ξ_k, μ_k, h).
+
+        Raises
+        ------
+        DimensionError, NonFiniteError, InvalidInputError
+            When ``at`` is malformed (forward map only).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> fwd.explicit_form(ex.x0)[1]
+        h*(w*x4 + x3) + x2
+        """
         if self._target is None:
             return None
         inv = self.linearization.inverse_expr(at)
@@ -122,7 +325,17 @@ class FLScheme(DiscreteSystem):
 
     @property
     def chart_form(self):
-        """(Q, Φ) with Φ(ξ_{k+1}) = Q(ξ_k, μ_k), for the forward map; None otherwise."""
+        """(Q, Φ) with Φ(ξ_{k+1}) = Q(ξ_k, μ_k), for the forward map; None otherwise.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> Q, psi = fwd.chart_form
+        >>> psi == ex.linearization.phi, Q[1]
+        (True, h*(w*x4 + x3) + x2)
+        """
         if self._target is None:
             return None
         return sp.ImmutableMatrix(self._target), self.linearization.phi
@@ -142,13 +355,51 @@ class FLScheme(DiscreteSystem):
         ζ + a h(Aζ + Bv) and ζ + b h(Aζ + Bv) (a = −θ, b = 1 − θ); eliminating ζ then gives
         z_{k+1} − (A_h z_k + B_h v_k) ≡ 0.
 
-        Numeric part: at ``samples`` (≥ 1) random regular points within ``radius`` of ``at``
-        (default: the origin if it is regular, else a random regular point) and random v, one
-        step is solved (Newton) with the feedback (ours, ``"paper"`` for
+        Numeric part: at ``samples`` (≥ 1) random regular points ξ = ``at`` + ``radius``·N(0, I)
+        (``at`` defaults to the origin if it is regular, else a random regular point) and random
+        standard-normal v, one step is solved (Newton) with the feedback (ours, ``"paper"`` for
         μ_k = α(ξ_k) + β(ξ_k)v_k, or a callable (ξ, v) → μ) at the step ``h_value`` (default:
         the scheme's, else 0.01), and Φ(ξ_{k+1}) is compared with A_h Φ(ξ_k) + B_h v_k; it must
-        agree to 1e-12 (relative). ``params`` gives the parameter values (required when the
+        agree to 1e-12 (relative to 1 + max|Φ(ξ_{k+1})|). ``params`` gives the parameter values (required when the
         system has parameters).
+
+        Parameters
+        ----------
+        at : array-like, (n,), optional
+            The centre of the sample points (must be regular).
+        feedback : None, "paper" or callable, optional
+            Which feedback to check (None: the scheme's own, symbolically and numerically).
+        samples : int, optional
+            Number of numeric sample steps (default 5).
+        h_value : float, optional
+            The numeric step (default: the scheme's, else 0.01).
+        seed : int, optional
+            Seed of the sample points (default 0).
+        radius : float, optional
+            Standard deviation of the sample points around ``at`` (default 0.1).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        Verdict
+            ``steps`` holds the symbolic residuals (for ``feedback=None``) and the worst numeric
+            residual; on failure the witness is the worst sample {"xi", "v", "h"}.
+
+        Raises
+        ------
+        InvalidInputError
+            When ``samples`` is not an integer ≥ 1, ``radius`` is not positive, or ``feedback``
+            is of another kind.
+        SingularPointError
+            When ``at`` is on the singular set, no regular centre is found, or too few regular
+            sample points are found around it (up to 20·``samples`` draws).
+        DomainError
+            When ``at`` is outside the domain of Φ.
+        DimensionError, NonFiniteError
+            When ``at`` has the wrong shape or is not finite.
+        StepSizeError, ParameterError
+            When ``h_value`` or ``params`` is bad.
 
         Examples
         --------
