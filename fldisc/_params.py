@@ -54,6 +54,44 @@ def param_values(declared: Sequence[sp.Symbol], given, owner: str) -> tuple[floa
     nothing is declared. A missing value, a key that names no declared parameter, or a value that
     is not a finite real number (or breaks the symbol's sign assumption) raises ParameterError
     naming the parameter and ``owner``.
+
+    Parameters
+    ----------
+    declared : sequence of sympy Symbol
+        The system's parameters, in order.
+    given : mapping or None
+        {symbol or name: value}; a value may be a Python or sympy real number.
+    owner : str
+        Named in the messages.
+
+    Returns
+    -------
+    tuple of float
+        One value per declared parameter, in the declared order.
+
+    Raises
+    ------
+    ParameterError
+        When ``given`` is not a mapping, a key is neither a Symbol nor a str or names no declared
+        parameter, a parameter is given twice (by symbol and by name), a value is missing, or a
+        value is not a finite real number or breaks the symbol's sign assumption (positive,
+        nonnegative, negative, nonzero).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc._params import param_values
+    >>> eps, L = sp.Symbol("epsilon", positive=True), sp.Symbol("L")
+    >>> param_values([eps, L], {eps: 0.1, "L": 2.5}, "doc")
+    (0.1, 2.5)
+    >>> param_values([eps, L], {eps: 0.1}, "doc")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.ParameterError: doc: no value for the parameter(s) L; pass params={'L': …}
+    >>> param_values([eps, L], {eps: 0, "L": 1}, "doc")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.ParameterError: doc: the parameter epsilon is declared positive, got 0.0
     """
     declared = tuple(declared)
     if given is None:
@@ -81,7 +119,34 @@ def param_values(declared: Sequence[sp.Symbol], given, owner: str) -> tuple[floa
 
 def param_point(declared: Sequence[sp.Symbol], given, owner: str) -> dict:
     """The parameter values as an exact substitution {symbol: rational} (empty when ``given`` is
-    None: the parameters stay generic)."""
+    None: the parameters stay generic).
+
+    Parameters
+    ----------
+    declared : sequence of sympy Symbol
+    given : mapping or None
+        As for :func:`param_values`.
+    owner : str
+        Named in the messages.
+
+    Returns
+    -------
+    dict
+        {symbol: sympy Rational} (floats made rational with ``nsimplify``), or {} for None.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`param_values`, when ``given`` is not None.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc._params import param_point
+    >>> eps = sp.Symbol("epsilon", positive=True)
+    >>> param_point([eps], {"epsilon": 0.1}, "doc"), param_point([eps], None, "doc")
+    ({epsilon: 1/10}, {})
+    """
     if given is None:
         return {}
     vals = param_values(declared, given, owner)
@@ -89,5 +154,25 @@ def param_point(declared: Sequence[sp.Symbol], given, owner: str) -> dict:
 
 
 def as_mapping(declared: Sequence[sp.Symbol], values: Sequence[float]) -> dict:
-    """The inverse of :func:`param_values`: {symbol: value}."""
+    """The inverse of :func:`param_values`: {symbol: value}.
+
+    Parameters
+    ----------
+    declared : sequence of sympy Symbol
+    values : sequence of float
+        One value per declared parameter, in order.
+
+    Returns
+    -------
+    dict
+        {symbol: value} (pairs beyond the shorter sequence are dropped).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc._params import as_mapping, param_values
+    >>> eps, L = sp.symbols("epsilon L")
+    >>> as_mapping([eps, L], param_values([eps, L], {"L": 2.5, "epsilon": 0.1}, "doc"))
+    {epsilon: 0.1, L: 2.5}
+    """
     return dict(zip(declared, values))

@@ -13,6 +13,31 @@ class Verdict:
     ``reason`` says in words what was decided and how (symbolically, or generically at sampled
     points); ``witness`` is what makes a failing test fail (a bracket, a pair, a point) or
     ``None``; ``steps`` records what was computed on the way, for a chapter to print.
+
+    Parameters
+    ----------
+    holds : bool
+        The answer.
+    reason : str
+        What was decided, and how.
+    witness : object, optional
+        What makes a failing test fail (default None).
+    steps : tuple, optional
+        What was computed on the way (default empty).
+
+    Attributes
+    ----------
+    holds, reason, witness, steps
+        As given; the dataclass is frozen.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> v = fd.is_discretization_map(fd.forward_euler_map(), 2)
+    >>> bool(v), v.holds, v.witness
+    (True, True, None)
+    >>> fd.Verdict(False, "a reason", witness=(1, 2))
+    Verdict(fails: a reason)
     """
 
     holds: bool

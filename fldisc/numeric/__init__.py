@@ -32,6 +32,27 @@ def compile_matrix(expr, *groups: Sequence[sp.Symbol]):
     """A numpy function ``fun(*values)`` evaluating ``expr`` (a sympy matrix), returned as a
     float array of the matrix's shape. ``groups`` are the argument groups, e.g. ``(x, u)``; each
     value is a sequence of floats of the group's length.
+
+    Parameters
+    ----------
+    expr : sympy Matrix (or anything ``sympy.ImmutableMatrix`` accepts)
+    *groups : sequence of sympy Symbol
+        The argument groups, in call order (an empty group is allowed).
+
+    Returns
+    -------
+    callable
+        ``fun(*values) -> numpy.ndarray`` of shape ``expr.shape`` (lambdify with common
+        subexpressions eliminated); ``fun.expr`` is the matrix.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import compile_matrix
+    >>> x, y, a = sp.symbols("x y a")
+    >>> fun = compile_matrix(sp.Matrix([[a * x, sp.cos(y)]]), [x, y], [a])
+    >>> fun([1.0, 0.0], [2.0])
+    array([[2., 1.]])
     """
     expr = sp.ImmutableMatrix(expr)
     raw = sp.lambdify(_groups(groups), expr, modules="numpy", cse=True)
@@ -46,14 +67,58 @@ def compile_matrix(expr, *groups: Sequence[sp.Symbol]):
 
 def compile_scalar(expr, *groups: Sequence[sp.Symbol]):
     """A pure-Python (``math``) function of the argument groups returning the entries of
-    ``expr`` (flattened row by row) as a list of floats: the fast path for one point."""
+    ``expr`` (flattened row by row) as a list of floats: the fast path for one point.
+
+    Parameters
+    ----------
+    expr : sympy Matrix
+    *groups : sequence of sympy Symbol
+        The argument groups, in call order.
+
+    Returns
+    -------
+    callable
+        ``fun(*values) -> list of float``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import compile_scalar
+    >>> x, y, a = sp.symbols("x y a")
+    >>> compile_scalar(sp.Matrix([a * x, sp.cos(y)]), [x, y], [a])([1.0, 0.0], [2.0])
+    [2.0, 1.0]
+    """
     expr = sp.ImmutableMatrix(expr)
     return sp.lambdify(_groups(groups), list(expr), modules="math", cse=True)
 
 
 def compile_batch(expr, *groups: Sequence[sp.Symbol]):
     """A numpy function evaluating the entries of ``expr`` on a batch: each argument is an array
-    of shape (N, len(group)) (or (len(group),), broadcast); the result has shape (N, len(expr))."""
+    of shape (N, len(group)) (or (len(group),), broadcast); the result has shape (N, len(expr)).
+
+    Parameters
+    ----------
+    expr : sympy Matrix
+        Its entries are taken row by row.
+    *groups : sequence of sympy Symbol
+        The argument groups, in call order.
+
+    Returns
+    -------
+    callable
+        ``fun(*arrays) -> numpy.ndarray`` of shape (N, len(expr)), N the largest batch given
+        (1 when every argument is a single point).
+
+    Examples
+    --------
+    >>> import numpy as np, sympy as sp
+    >>> from fldisc.numeric import compile_batch
+    >>> x, y, a = sp.symbols("x y a")
+    >>> fun = compile_batch(sp.Matrix([a * x, x + y]), [x, y], [a])
+    >>> fun(np.array([[1.0, 2.0], [3.0, 4.0]]), [2.0])
+    array([[2., 3.],
+           [6., 7.]])
+    """
     expr = sp.ImmutableMatrix(expr)
     raw = sp.lambdify(_groups(groups), list(expr), modules="numpy", cse=True)
     size = len(expr)
@@ -86,6 +151,51 @@ def newton(residual, jacobian, start, *, tol: float, maxiter: int, what: str, sc
     when the Jacobian is singular,
     ConvergenceError when ``maxiter`` updates do not converge or the iterate stops being finite;
     both messages begin with ``what`` (which names the object and the point).
+
+    Parameters
+    ----------
+    residual : callable
+        w ↦ r(w), an array of the size of w.
+    jacobian : callable
+        w ↦ Dr(w), a square array.
+    start : array-like
+        The first iterate.
+    tol : float
+        Converged when max|r| ≤ tol·scale.
+    maxiter : int
+        The number of updates allowed (×4 or ×8 is the callers' choice when damped).
+    what : str
+        The beginning of every error message.
+    scale : float, optional
+        Scale of the residual (default 1).
+    stagnation : float, optional
+        The residual accepted at machine precision, relative to ``scale`` (default 1e-9).
+    admissible : callable, optional
+        A predicate on iterates; when given, steps are damped to stay admissible.
+
+    Returns
+    -------
+    numpy.ndarray
+        The root (or the best iterate, when accepted at machine precision).
+
+    Raises
+    ------
+    SingularPointError
+        When the Jacobian is singular at an iterate.
+    ConvergenceError
+        When no accepted root is reached within ``maxiter`` updates, the iterates or residuals
+        stop being finite, or no damped step is admissible.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from fldisc.numeric import newton
+    >>> newton(lambda w: w**2 - 2, lambda w: np.diag(2 * w), [1.0], tol=1e-14, maxiter=20, what="√2")
+    array([1.41421356])
+    >>> newton(lambda w: w**2 + 1, lambda w: np.diag(2 * w), [0.5], tol=1e-14, maxiter=5, what="w² + 1 = 0")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.ConvergenceError: w² + 1 = 0: Newton's method did not converge in 5 steps (last residual 1.71, tolerance 1e-14)
     """
     w = np.array(start, dtype=float)
     size = math.inf

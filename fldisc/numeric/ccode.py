@@ -29,12 +29,39 @@ CFLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC", "-std=c99")
 
 
 class CompilerUnavailable(RuntimeError):
-    """No working C compiler: the generated-C paths are not available on this machine."""
+    """No working C compiler: the generated-C paths are not available on this machine.
+
+    Raised by :func:`build`; the simulation loops then use their pure-Python paths. A
+    RuntimeError, not a :class:`~fldisc.errors.FldiscError`: it is about the machine, not the
+    input.
+
+    Examples
+    --------
+    >>> from fldisc.numeric import ccode
+    >>> issubclass(ccode.CompilerUnavailable, RuntimeError)
+    True
+    """
 
 
 @lru_cache(maxsize=1)
 def compiler() -> str | None:
-    """The C compiler to use, or None when there is none."""
+    """The C compiler to use, or None when there is none.
+
+    The first of ``$CC``, ``cc``, ``gcc``, ``clang`` found on the PATH; looked up once per
+    process.
+
+    Returns
+    -------
+    str or None
+        The compiler's full path.
+
+    Examples
+    --------
+    >>> from fldisc.numeric import ccode
+    >>> cc = ccode.compiler()
+    >>> cc is None or cc.startswith("/")
+    True
+    """
     for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if cand and shutil.which(cand):
             return shutil.which(cand)
@@ -42,7 +69,24 @@ def compiler() -> str | None:
 
 
 def cache_dir() -> Path:
-    """Where built libraries are kept (created on first use)."""
+    """Where built libraries are kept (created on first use).
+
+    Returns
+    -------
+    pathlib.Path
+        ``$FLDISC_CACHE``, default ``~/.cache/fldisc``.
+
+    Raises
+    ------
+    OSError
+        When the directory cannot be created.
+
+    Examples
+    --------
+    >>> from fldisc.numeric import ccode
+    >>> ccode.cache_dir().is_dir()
+    True
+    """
     root = Path(os.environ.get("FLDISC_CACHE", Path.home() / ".cache" / "fldisc"))
     root.mkdir(parents=True, exist_ok=True)
     return root
@@ -71,7 +115,30 @@ _PRINTER = _Printer()
 def c_body(groups: Sequence[tuple[str, Sequence[sp.Symbol]]], exprs: Sequence) -> tuple[list[str], list[str]]:
     """(statements, C expressions of ``exprs``): the arguments of each group read into locals
     (``("x", x)`` makes x[0], x[1], … the values of the symbols x) and the common
-    subexpressions computed once."""
+    subexpressions computed once.
+
+    Parameters
+    ----------
+    groups : sequence of (str, sequence of sympy Symbol)
+        The C array names and the symbols they hold, in order.
+    exprs : sequence of sympy expressions
+
+    Returns
+    -------
+    statements : list of str
+        C declarations (``const double …;``), indented by four spaces.
+    values : list of str
+        One C expression per entry of ``exprs``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import ccode
+    >>> x, y = sp.symbols("x y")
+    >>> lines, values = ccode.c_body([("x", [x, y])], [x * y + sp.sin(x * y)])
+    >>> [ln.strip() for ln in lines], values
+    (['const double _a0 = x[0];', 'const double _a1 = x[1];', 'const double _t0 = _a0*_a1;'], ['_t0 + sin(_t0)'])
+    """
     lines, rename, k = [], {}, 0
     for g, syms in groups:
         for i, s in enumerate(syms):
@@ -90,7 +157,34 @@ def c_body(groups: Sequence[tuple[str, Sequence[sp.Symbol]]], exprs: Sequence) -
 
 def c_function(name: str, groups: Sequence[tuple[str, Sequence[sp.Symbol]]], exprs: Sequence) -> str:
     """The C source of ``static void name(const double *a, …, double *out)`` writing the
-    entries of ``exprs`` into ``out`` (see :func:`c_body`)."""
+    entries of ``exprs`` into ``out`` (see :func:`c_body`).
+
+    Parameters
+    ----------
+    name : str
+        The C function's name.
+    groups : sequence of (str, sequence of sympy Symbol)
+        Its array arguments and the symbols they hold.
+    exprs : sequence of sympy expressions
+        Written to out[0], out[1], …
+
+    Returns
+    -------
+    str
+        C99 source (small integer powers as products).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import ccode
+    >>> x, a = sp.symbols("x a")
+    >>> print(ccode.c_function("f", [("x", [x]), ("p", [a])], [a * x**2]))
+    static void f(const double *x, const double *p, double *out) {
+        const double _a0 = x[0];
+        const double _a1 = p[0];
+        out[0] = (_a0*_a0)*_a1;
+    }
+    """
     args = ", ".join(f"const double *{g}" for g, _ in groups)
     lines, values = c_body(groups, exprs)
     out = [f"    out[{i}] = {v};" for i, v in enumerate(values)] or ["    (void)out;"]
@@ -101,7 +195,41 @@ def build(source: str, tag: str = "fldisc") -> ctypes.CDLL:
     """Compile ``source`` into a shared library (or load the cached one) and return it.
 
     Raises CompilerUnavailable when there is no compiler, RuntimeError (with the compiler's
-    message) when the build fails."""
+    message) when the build fails.
+
+    Parameters
+    ----------
+    source : str
+        C source.
+    tag : str, optional
+        The prefix of the library's file name (default ``"fldisc"``).
+
+    Returns
+    -------
+    ctypes.CDLL
+        The library ``<cache_dir>/<tag>_<sha256 of flags and source>.so``.
+
+    Raises
+    ------
+    CompilerUnavailable
+        When no C compiler is found.
+    RuntimeError
+        When the compiler fails (the message ends with its stderr).
+
+    Examples
+    --------
+    >>> import ctypes, sympy as sp
+    >>> from fldisc.numeric import ccode
+    >>> a = sp.Symbol("a")
+    >>> twice = ccode.c_function("twice", [("x", [a])], [2 * a])
+    >>> call = "void call(const double *x, double *o) { twice(x, o); }"
+    >>> lib = ccode.build(twice + chr(10) + call, "doctest")
+    >>> lib.call.restype = None
+    >>> out = (ctypes.c_double * 1)()
+    >>> lib.call((ctypes.c_double * 1)(1.5), out)
+    >>> out[0]
+    3.0
+    """
     cc = compiler()
     if cc is None:
         raise CompilerUnavailable("no C compiler found (set CC, or install gcc)")
@@ -122,7 +250,24 @@ def build(source: str, tag: str = "fldisc") -> ctypes.CDLL:
 
 def static_pivot_order(J) -> list[int]:
     """A row order for eliminating the (numeric, square) matrix ``J`` without pivoting: the
-    pivots partial pivoting chooses at this point (a generic point of the Jacobian)."""
+    pivots partial pivoting chooses at this point (a generic point of the Jacobian).
+
+    Parameters
+    ----------
+    J : array-like, (n, n)
+        The matrix at a generic point.
+
+    Returns
+    -------
+    list of int
+        perm with row perm[k] as the k-th pivot row; the identity order when J is singular.
+
+    Examples
+    --------
+    >>> from fldisc.numeric import ccode
+    >>> ccode.static_pivot_order([[1.0, 2.0], [3.0, 4.0]])
+    [1, 0]
+    """
     import numpy as np
 
     A = np.array(J, dtype=float)
@@ -142,7 +287,33 @@ def sparse_solve(name: str, groups, matrix: sp.MatrixBase, perm: Sequence[int]) 
     the symbols of ``groups``) and solve matrix · y = b in place (b becomes y), by elimination
     with the static row order ``perm`` and no pivoting: straight-line code on the structural
     nonzeros (and their fill-in) only. Returns 1, leaving b unchanged, when a pivot is tiny
-    compared with its row (the caller then solves with partial pivoting)."""
+    compared with its row (the caller then solves with partial pivoting).
+
+    Parameters
+    ----------
+    name : str
+        The C function's name.
+    groups : sequence of (str, sequence of sympy Symbol)
+        Its array arguments and the symbols the matrix is written in.
+    matrix : sympy Matrix
+        Square, n×n.
+    perm : sequence of int
+        The static row order (e.g. :func:`static_pivot_order` at a generic point).
+
+    Returns
+    -------
+    str
+        C99 source of the solver.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import ccode
+    >>> x = sp.Symbol("x")
+    >>> src = ccode.sparse_solve("solve", [("x", [x])], sp.Matrix([[1, 0], [x, 2]]), [0, 1])
+    >>> src.splitlines()[0], "a0_1" in src
+    ('static int solve(const double *x, double *b) {', False)
+    """
     n = matrix.rows
     nz = {(i, j) for i in range(n) for j in range(n) if matrix[perm[i], j] != 0}
     order = sorted(nz)
