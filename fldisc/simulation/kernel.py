@@ -33,7 +33,27 @@ def _ptr(a: np.ndarray) -> int:
 
 
 def chart_step(dsys):
-    """("explicit", F) or ("chart", Q with Φ(ξ_{k+1}) = Q) for schemes explicit in a chart, else None."""
+    """("explicit", F) or ("chart", Q with Φ(ξ_{k+1}) = Q) for schemes explicit in a chart, else None.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+
+    Returns
+    -------
+    tuple or None
+        ``("explicit", F)`` when the scheme has an explicit map, ``("chart", Q)`` when it has an
+        ``image_form`` (the lifted forward scheme), None otherwise (implicit schemes).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.kernel import chart_step
+    >>> ex = fd.examples.paper_example()
+    >>> [chart_step(ex.scheme(k)) and chart_step(ex.scheme(k))[0]
+    ...  for k in ("euler", "lifted forward", "lifted midpoint")]
+    ['explicit', 'chart', None]
+    """
     if dsys.F is not None:
         return "explicit", sp.Matrix(dsys.F)
     image = getattr(dsys, "image_form", None)
@@ -51,7 +71,51 @@ def _pivot_order(lin) -> list[int]:
 
 class Kernel:
     """The compiled loops of ``dsys`` with the linearization ``lin`` (whose Φ, factors and law
-    they use)."""
+    they use).
+
+    Generates the C source of the module docstring, builds it (or loads the cached library, see
+    :func:`fldisc.numeric.ccode.build`) and declares the argument types of its entry points.
+    :func:`~fldisc.simulate` builds one per (scheme, linearization) and remembers it on the
+    scheme. The methods work on float arrays in place and return C status codes (see
+    ``STATUS``); they do not validate their arguments.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+        The scheme; its step in C is its explicit map, or its image Φ(ξ_{k+1}) = Q(ξ_k, μ_k) for
+        a scheme explicit in the chart Φ (otherwise only the linear loop is meaningful).
+    lin : Linearization
+        Gives Φ, DΦ, the factors of the singular set and the law α + βKΦ.
+
+    Attributes
+    ----------
+    n, m : int
+        Numbers of states and inputs.
+    nf : int
+        Number of factors of the singular set.
+    explicit : bool
+        Whether the step is an explicit map (else Φ⁻¹ is solved by Newton's method in C).
+    lib : ctypes.CDLL
+        The built library.
+
+    Raises
+    ------
+    CompilerUnavailable
+        When there is no C compiler.
+    RuntimeError
+        When the generated C does not compile.
+    UndecidedError
+        When no point of the domain of DΦ is found (to choose the pivot order).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.kernel import Kernel
+    >>> ex = fd.examples.paper_example()
+    >>> kernel = Kernel(ex.scheme("lifted forward"), ex.linearization)
+    >>> kernel.n, kernel.m, kernel.nf, kernel.explicit
+    (5, 2, 1, False)
+    """
 
     def __init__(self, dsys, lin):
         s = lin.system
@@ -95,7 +159,56 @@ class Kernel:
 
     def closed_loop(self, xc, k0, K, every, h, kv, C, pv, signs, bound, stol, X, U):
         """Run the closed loop of one trajectory from step k0 (state ``xc``, updated in place);
-        ``C`` the offsets c_k of a tracking law (or None). Returns (step reached, status)."""
+        ``C`` the offsets c_k of a tracking law (or None). Returns (step reached, status).
+
+        Parameters
+        ----------
+        xc : numpy.ndarray, (n,)
+            ξ_{k0}, float64 and contiguous; on return the last state reached (or the bad one).
+        k0, K : int
+            First step and number of steps of the whole run.
+        every : int
+            The storage stride.
+        h : float
+            The step.
+        kv : array-like, (m·n,)
+            The gain K, row-major.
+        C : array-like or None
+            The offsets c_k, (K, m), of a tracking law.
+        pv : sequence of float
+            Parameter values.
+        signs : array-like, (nf,)
+            The signs of the singular-set factors at ξ_0 (the component to stay in).
+        bound : float
+            Divergence bound on max|ξ_k|.
+        stol : float
+            Tolerance of a vanishing factor (relative to 1 + max|ξ_k|).
+        X, U : numpy.ndarray
+            (L, n) and (L − 1, m): the kept states and controls, written in place from k0 on.
+
+        Returns
+        -------
+        k : int
+            The step reached (K when status is 0).
+        status : int
+            0, or a key of ``STATUS`` saying why the loop stopped at step k.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.loops import kernel_for
+        >>> ex = fd.examples.paper_example()
+        >>> scheme = ex.scheme("lifted forward")
+        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
+        >>> X, U = np.full((101, 5), np.nan), np.full((100, 2), np.nan)
+        >>> X[0] = ex.x0
+        >>> kernel.closed_loop(ex.x0.copy(), 0, 100, 1, 0.01, ex.controller.gain.ravel(), None, (),
+        ...                    [1.0], 1e6, 1e-10, X, U)
+        (100, 0)
+        >>> honest = fd.simulate(scheme, ex.x0, ex.controller, T=1.0, method="step")
+        >>> bool(np.allclose(X, honest.x, rtol=0, atol=1e-12))
+        True
+        """
         st = np.zeros(1, dtype=np.intc)
         kv, pv, sg = self._f(kv), self._f(pv if len(pv) else [0.0]), self._f(signs if len(signs) else [1.0])
         Cp = None if C is None else self._f(C)
@@ -105,7 +218,51 @@ class Kernel:
 
     def linear_loop(self, xc, zc, k0, K, every, lin_parts, kv, C, pv, signs, bound, stol, X, U):
         """The loop linear in z for one trajectory (see ``runtime.c``); ``lin_parts`` is
-        (A_h + B_hK, A_h, B_h, P, PB, with_base)."""
+        (A_h + B_hK, A_h, B_h, P, PB, with_base).
+
+        z_{k+1} = (A_h + B_hK)z_k (+ B_h c_k), and ξ_{k+1} = Φ⁻¹(z_{k+1}) by Newton's method from
+        ξ_k; the control is the scheme's feedback at the base point (P = (I − θhA)⁻¹,
+        PB = θhPB give Φ(y_k) = P z_k + PB v_k when ``with_base``).
+
+        Parameters
+        ----------
+        xc, zc : numpy.ndarray, (n,)
+            ξ_{k0} and z_{k0} = Φ(ξ_{k0}), updated in place.
+        k0, K, every : int
+            First step, number of steps, storage stride.
+        lin_parts : tuple
+            (A_h + B_hK, A_h, B_h, P, PB, with_base).
+        kv : array-like, (m, n)
+            The gain K.
+        C, pv, signs, bound, stol, X, U
+            As for :meth:`closed_loop`.
+
+        Returns
+        -------
+        k : int
+            The step reached.
+        status : int
+            0, or a key of ``STATUS``.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.loops import kernel_for
+        >>> ex = fd.examples.paper_example()
+        >>> scheme = ex.scheme("lifted forward")
+        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
+        >>> K = ex.controller.gain
+        >>> Ah, Bh = scheme.linear_matrices()
+        >>> parts = (Ah + Bh @ K, Ah, Bh, np.eye(5), np.zeros((5, 2)), False)   # θ = 0: y_k = ξ_k
+        >>> X, U = np.full((101, 5), np.nan), np.full((100, 2), np.nan)
+        >>> X[0] = ex.x0
+        >>> kernel.linear_loop(ex.x0.copy(), ex.linearization.phi_numeric(ex.x0), 0, 100, 1, parts, K,
+        ...                    None, (), [1.0], 1e6, 1e-10, X, U)
+        (100, 0)
+        >>> honest = fd.simulate(scheme, ex.x0, ex.controller, T=1.0, method="step")
+        >>> bool(np.allclose(X, honest.x, rtol=0, atol=1e-12))
+        True
+        """
         st = np.zeros(1, dtype=np.intc)
         Mcl, Ah, Bh, P, PB, base = (self._f(a) if i < 5 else a for i, a in enumerate(lin_parts))
         kv, pv, sg = self._f(kv), self._f(pv if len(pv) else [0.0]), self._f(signs if len(signs) else [1.0])
@@ -117,7 +274,47 @@ class Kernel:
 
     def batch(self, kind, XC, K, every, h, kv, C, pv, signs, bounds, stol, X, U, ZC=None, lin_parts=None):
         """Every row of a batch in C; returns (status per row, step reached per row). XC (R, n)
-        holds the initial states and, on return, each row's last state (or its bad state)."""
+        holds the initial states and, on return, each row's last state (or its bad state).
+
+        Parameters
+        ----------
+        kind : {"compiled", "linear"}
+            Which loop (see :meth:`closed_loop`, :meth:`linear_loop`).
+        XC : numpy.ndarray, (R, n)
+            Initial states, updated in place.
+        K, every, h, kv, C, pv, stol
+            As for :meth:`closed_loop`.
+        signs : numpy.ndarray, (R, nf)
+            The signs of the factors at each row's ξ_0.
+        bounds : array-like, (R,)
+            Each row's divergence bound.
+        X, U : numpy.ndarray
+            (R, L, n) and (R, L − 1, m), written in place.
+        ZC : numpy.ndarray, (R, n), optional
+            z_0 of each row (``kind="linear"``).
+        lin_parts : tuple, optional
+            As for :meth:`linear_loop` (``kind="linear"``).
+
+        Returns
+        -------
+        status : numpy.ndarray of int, (R,)
+        kend : numpy.ndarray of int, (R,)
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.loops import kernel_for
+        >>> ex = fd.examples.paper_example()
+        >>> scheme = ex.scheme("lifted forward")
+        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
+        >>> XC = np.array([ex.x0, 0.5 * ex.x0])
+        >>> X, U = np.full((2, 101, 5), np.nan), np.full((2, 100, 2), np.nan)
+        >>> X[:, 0] = XC
+        >>> status, kend = kernel.batch("compiled", XC, 100, 1, 0.01, ex.controller.gain.ravel(), None,
+        ...                             (), np.ones((2, 1)), np.full(2, 1e6), 1e-10, X, U)
+        >>> status.tolist(), kend.tolist()
+        ([0, 0], [100, 100])
+        """
         R = len(XC)
         status = np.zeros(R, dtype=np.intc)
         kend = np.zeros(R, dtype=_LONG)
@@ -138,7 +335,36 @@ class Kernel:
 
     def inverse_path(self, x0, Z, pv):
         """Φ⁻¹ along the rows of Z, each continued from the previous (the first from x0);
-        returns (rows solved, status)."""
+        returns (rows solved, status).
+
+        Parameters
+        ----------
+        x0 : array-like, (n,)
+            The start of Newton's method for the first row.
+        Z : array-like, (L, n)
+            Points in z.
+        pv : sequence of float
+            Parameter values.
+
+        Returns
+        -------
+        Y : numpy.ndarray
+            (k, n): the preimages of the first k rows.
+        status : int
+            0, or a key of ``STATUS`` for row k.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.loops import kernel_for
+        >>> ex = fd.examples.paper_example()
+        >>> scheme = ex.scheme("lifted forward")
+        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
+        >>> z0 = ex.linearization.phi_numeric(ex.x0)
+        >>> Y, status = kernel.inverse_path(ex.x0, [0.9 * z0, 0.8 * z0], ())
+        >>> status, bool(np.allclose(ex.linearization.phi_numeric(Y[1]), 0.8 * z0))
+        (0, True)
+        """
         Z = self._f(Z)
         Y = np.empty_like(Z)
         st = np.zeros(1, dtype=np.intc)
