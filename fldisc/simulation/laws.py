@@ -30,7 +30,42 @@ from ..schemes import DiscreteSystem, FLScheme
 
 
 def gain_array(K, m: int | None = None, n: int | None = None, owner="LinearLaw") -> np.ndarray:
-    """K as a read-only float array of shape (m, n), or a named error."""
+    """K as a read-only float array of shape (m, n), or a named error.
+
+    Parameters
+    ----------
+    K : array-like, FeedbackLaw or LinearLaw
+        The gain (a law gives its own).
+    m, n : int, optional
+        The required shape (any 2-D shape when omitted).
+    owner : str, optional
+        Named in messages (default "LinearLaw").
+
+    Returns
+    -------
+    numpy.ndarray
+        A read-only float copy.
+
+    Raises
+    ------
+    InvalidInputError
+        When K is not numeric.
+    DimensionError
+        When K is not 2-D or not m×n.
+    NonFiniteError
+        When an entry is NaN or infinite (the message gives its index).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> K = fd.simulation.gain_array([[1, 2, 3]], 1, 3)
+    >>> K.tolist(), K.flags.writeable
+    ([[1.0, 2.0, 3.0]], False)
+    >>> fd.simulation.gain_array([[1, float("nan")]])
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.NonFiniteError: LinearLaw: the gain K[0, 1] = nan is not finite
+    """
     if isinstance(K, FeedbackLaw):
         K = K.gain
     elif isinstance(K, LinearLaw):
@@ -53,6 +88,9 @@ class LinearLaw(Frozen):
     """The linear law v = Kz in the linear coordinates z = Φ(ξ), applied through a scheme's own
     discrete linearizing feedback (see the module docstring).
 
+    Called with a state, it returns the continuous law μ = α(ξ) + β(ξ)KΦ(ξ) (needs the
+    linearization).
+
     Parameters
     ----------
     K : array-like, m×n
@@ -62,8 +100,23 @@ class LinearLaw(Frozen):
     params : mapping, optional
         Parameter values, for calling the law with a state.
 
-    Called with a state, it returns the continuous law μ = α(ξ) + β(ξ)KΦ(ξ) (needs the
-    linearization).
+    Attributes
+    ----------
+    K : numpy.ndarray
+        The gain, read-only floats.
+    linearization : Linearization or None
+    params : mapping or None
+        As given.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``linearization`` is not a Linearization, or K is not numeric.
+    DimensionError, NonFiniteError
+        When K is not a finite matrix (m×n when a linearization is given).
+    ParameterError
+        When the linearization's system has parameters and ``params`` is given but bad, or it
+        has none and ``params`` is not empty.
 
     Examples
     --------
@@ -71,6 +124,16 @@ class LinearLaw(Frozen):
     >>> ex = fd.examples.paper_example()
     >>> law = fd.LinearLaw(ex.controller.gain, ex.linearization)
     >>> bool((law(ex.x0) == ex.controller(ex.x0)).all())
+    True
+
+    On the lifted midpoint scheme it acts through the scheme's feedback at the base point, so
+    that z_{k+1} = (A_h + B_hK)z_k exactly:
+
+    >>> import numpy as np
+    >>> mid = ex.scheme("lifted midpoint")
+    >>> z = fd.simulate(mid, ex.x0, fd.LinearLaw(ex.controller.gain), T=0.05).z(ex.linearization)
+    >>> Ah, Bh = mid.linear_matrices()
+    >>> bool(np.allclose(z[1:], z[:-1] @ (Ah + Bh @ law.K).T, rtol=0, atol=1e-12))
     True
     """
 
@@ -87,15 +150,80 @@ class LinearLaw(Frozen):
 
     @classmethod
     def of(cls, law: FeedbackLaw) -> "LinearLaw":
-        """The LinearLaw with the gain, linearization and parameters of a FeedbackLaw."""
+        """The LinearLaw with the gain, linearization and parameters of a FeedbackLaw.
+
+        Parameters
+        ----------
+        law : FeedbackLaw
+
+        Returns
+        -------
+        LinearLaw
+
+        Raises
+        ------
+        AttributeError
+            When ``law`` is not a FeedbackLaw (it has no ``gain``).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fd.LinearLaw.of(ex.controller) == fd.LinearLaw(ex.controller.gain, ex.linearization)
+        True
+        """
         return cls(law.gain, law.linearization, law.params or None)
 
     def bind(self, linearization: Linearization) -> "LinearLaw":
-        """The same gain with a linearization attached."""
+        """The same gain with a linearization attached.
+
+        Parameters
+        ----------
+        linearization : Linearization
+
+        Returns
+        -------
+        LinearLaw
+            A new law (this one is immutable), with the same K and params.
+
+        Raises
+        ------
+        InvalidInputError, DimensionError
+            When ``linearization`` is not one, or K does not fit its m×n.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> law = fd.LinearLaw(ex.controller.gain)
+        >>> law.linearization is None, law.bind(ex.linearization).linearization is ex.linearization
+        (True, True)
+        """
         return LinearLaw(self.K, linearization, self.params)
 
     def continuous(self) -> FeedbackLaw:
-        """The continuous-time law μ(ξ) = α(ξ) + β(ξ)KΦ(ξ) as a FeedbackLaw."""
+        """The continuous-time law μ(ξ) = α(ξ) + β(ξ)KΦ(ξ) as a FeedbackLaw.
+
+        Returns
+        -------
+        FeedbackLaw
+            Built once (K made exact with ``nsimplify``).
+
+        Raises
+        ------
+        InvalidInputError
+            When no linearization is attached.
+        ParameterError
+            When the system has parameters and the law has no (or bad) values for them.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> law = fd.LinearLaw(ex.controller.gain, ex.linearization).continuous()
+        >>> law.expr == ex.controller.expr
+        True
+        """
         if self.linearization is None:
             raise InvalidInputError("LinearLaw.continuous: no linearization attached (use bind(lin))")
         return self._continuous
@@ -105,6 +233,32 @@ class LinearLaw(Frozen):
         return self.linearization.controller(sp.Matrix(self.K.tolist()).applyfunc(sp.nsimplify), self.params)
 
     def __call__(self, xi) -> np.ndarray:
+        """The continuous law μ(ξ) = α(ξ) + β(ξ)KΦ(ξ) at a regular state.
+
+        Parameters
+        ----------
+        xi : array-like, (n,)
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        InvalidInputError
+            When no linearization is attached.
+        SingularPointError, DomainError
+            When ξ is not a regular point.
+        DimensionError, NonFiniteError, ParameterError
+            When ξ or the parameters are malformed.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> fd.LinearLaw(ex.controller.gain, ex.linearization)(ex.x0).round(3).tolist()
+        [-7.236, -1.818]
+        """
         if self.linearization is None:
             raise InvalidInputError("LinearLaw: no linearization attached (use bind(lin)) to evaluate μ(ξ)")
         return self.continuous()(xi)
@@ -133,6 +287,37 @@ class TrackingLaw(Frozen):
     r(t_{k+1}), an O(h²) forcing known in closed form. With ``feedforward="discrete"`` the
     feedforward is instead w_k = B_h⁺(r(t_{k+1}) − A_h r(t_k)) (B_h⁺ the pseudo-inverse), which
     removes the part of d_k in the range of B_h.
+
+    Parameters
+    ----------
+    K : array-like, (m, n)
+        The gain of the error feedback.
+    reference : sequence of sympy expressions
+        y_j*(t), one per linearizing output, in the symbol ``t`` only.
+    t : sympy Symbol
+        The time symbol.
+    linearization : Linearization, optional
+        May be omitted when the law is used on an FL scheme (it then takes the scheme's).
+    params : mapping, optional
+        Parameter values.
+    feedforward : {"continuous", "discrete"}, optional
+        w(t_k) from the flat parametrization (default), or the discrete w_k above.
+
+    Attributes
+    ----------
+    K : numpy.ndarray
+    reference : tuple of sympy expressions
+    t : sympy Symbol
+    linearization, params, feedforward
+        As given.
+
+    Raises
+    ------
+    InvalidInputError
+        When t is not a Symbol, ``feedforward`` is unknown, ``reference`` is not a sequence or
+        contains other symbols than t, or K is not numeric.
+    DimensionError, NonFiniteError
+        When K is not a finite 2-D matrix.
 
     Examples
     --------
@@ -180,20 +365,105 @@ class TrackingLaw(Frozen):
         return sp.lambdify([self.t], rs, "numpy"), sp.lambdify([self.t], ws, "numpy")
 
     def z_reference(self, lin, t) -> np.ndarray:
-        """r(t) at the times ``t``: shape (len(t), n)."""
+        """r(t) at the times ``t``: shape (len(t), n).
+
+        Parameters
+        ----------
+        lin : Linearization
+            Gives the relative degrees.
+        t : float or array-like
+            Times.
+
+        Returns
+        -------
+        numpy.ndarray, (len(t), n)
+            (y_j*, ẏ_j*, …, y_j*^{(r_j − 1)})_j at each time.
+
+        Raises
+        ------
+        DimensionError
+            When there is not one reference per output of ``lin``.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> ex = fd.examples.unicycle()
+        >>> t = sp.Symbol("t", real=True)
+        >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.cos(t), sp.sin(t)], t)
+        >>> law.z_reference(ex.linearization, [0.0, 3.14159]).round(3).tolist()
+        [[1.0, -0.0, 0.0, 1.0], [-1.0, -0.0, 0.0, -1.0]]
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         rf, _ = self._derivatives(lin)
         return np.column_stack([np.broadcast_to(np.asarray(c, float), t.shape) for c in rf(t)])
 
     def feedforward_values(self, lin, t) -> np.ndarray:
-        """w(t) at the times ``t``: shape (len(t), m)."""
+        """w(t) at the times ``t``: shape (len(t), m).
+
+        Parameters
+        ----------
+        lin : Linearization
+            Gives the relative degrees.
+        t : float or array-like
+            Times.
+
+        Returns
+        -------
+        numpy.ndarray, (len(t), m)
+            (y_j*^{(r_j)})_j at each time.
+
+        Raises
+        ------
+        DimensionError
+            When there is not one reference per output of ``lin``.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> ex = fd.examples.unicycle()
+        >>> t = sp.Symbol("t", real=True)
+        >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.cos(t), sp.sin(t)], t)
+        >>> law.feedforward_values(ex.linearization, [0.0]).round(3).tolist()
+        [[-1.0, -0.0]]
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         _, wf = self._derivatives(lin)
         return np.column_stack([np.broadcast_to(np.asarray(c, float), t.shape) for c in wf(t)])
 
     def offsets(self, lin, t, scheme=None, h=None) -> np.ndarray:
         """c_k = w_k − K r(t_k) for the times t_k (shape (len(t), m)); with the discrete
-        feedforward, w_k = B_h⁺(r(t_k + h) − A_h r(t_k)) on the FL ``scheme``."""
+        feedforward, w_k = B_h⁺(r(t_k + h) − A_h r(t_k)) on the FL ``scheme``.
+
+        Parameters
+        ----------
+        lin : Linearization
+        t : array-like
+            The times t_k.
+        scheme : FLScheme, optional
+            Needed for the discrete feedforward.
+        h : float, optional
+            The step of the discrete feedforward.
+
+        Returns
+        -------
+        numpy.ndarray, (len(t), m)
+
+        Raises
+        ------
+        InvalidInputError
+            When the discrete feedforward is asked for without an FL scheme.
+        DimensionError
+            When K is not m×n or there is not one reference per output.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> ex = fd.examples.unicycle()
+        >>> t = sp.Symbol("t", real=True)
+        >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.sin(t), sp.sin(2 * t) / 2], t)
+        >>> law.offsets(ex.linearization, [0.0]).round(3).tolist()   # −K r(0), r(0) = (0, 1, 0, 1)
+        [[2.5, 2.5]]
+        """
         K = gain_array(self.K, lin.system.m, lin.system.n, "TrackingLaw")
         R = self.z_reference(lin, t)
         if self.feedforward == "discrete":
@@ -213,7 +483,43 @@ class TrackingLaw(Frozen):
 @dataclass(frozen=True)
 class Law:
     """A controller, normalised for the loops: kind "gain" (μ = α + βKΦ with K numeric; through
-    the scheme's feedback when ``through_scheme``) or "callable"."""
+    the scheme's feedback when ``through_scheme``) or "callable".
+
+    Built by :func:`resolve`.
+
+    Parameters
+    ----------
+    kind : {"gain", "callable"}
+    lin : Linearization, optional
+    K : numpy.ndarray, optional
+        The gain, (m, n).
+    fn : callable, optional
+        ξ ↦ μ, for kind "callable".
+    through_scheme : bool, optional
+        Whether v = Kz is applied through the FL scheme's own feedback.
+    pv : tuple of float, optional
+        The parameter values the law carries (None: none given).
+    tracking : TrackingLaw, optional
+        The law it came from, for v_k = Kz_k + c_k.
+    offsets : numpy.ndarray, optional
+        c_k on the loop's grid, (K, m), set by the loop.
+
+    Attributes
+    ----------
+    kind, lin, K, fn, through_scheme, pv, tracking, offsets
+        As given; the dataclass is frozen.
+    kv : numpy.ndarray
+        K flattened row by row (contiguous floats), as the C loops take it.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.laws import resolve
+    >>> ex = fd.examples.paper_example()
+    >>> law = resolve(ex.scheme(), ex.controller)
+    >>> law.kind, law.through_scheme, law.kv.shape
+    ('gain', False, (10,))
+    """
 
     kind: str
     lin: Linearization | None = None
@@ -226,11 +532,51 @@ class Law:
 
     @property
     def kv(self) -> np.ndarray:
+        """K flattened row by row, as contiguous floats."""
         return np.ascontiguousarray(self.K, dtype=float).ravel()
 
 
 def resolve(dsys: DiscreteSystem, controller, owner: str = "simulate") -> Law:
-    """The normalised law of ``controller`` on ``dsys`` (InvalidInputError when it does not fit)."""
+    """The normalised law of ``controller`` on ``dsys`` (InvalidInputError when it does not fit).
+
+    A LinearLaw or TrackingLaw takes its own linearization, else the FL scheme's, and acts
+    through the scheme's feedback when that linearization is the scheme's; a FeedbackLaw is the
+    continuous law evaluated at ξ_k; any other callable is kept as it is.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    controller : FeedbackLaw, LinearLaw, TrackingLaw or callable
+    owner : str, optional
+        Named in messages (default "simulate").
+
+    Returns
+    -------
+    Law
+
+    Raises
+    ------
+    InvalidInputError
+        When a LinearLaw or TrackingLaw has no linearization and ``dsys`` is not an FL scheme,
+        the law's linearization is of another system, or the controller is of no known kind.
+    DimensionError, NonFiniteError
+        When the gain does not fit m×n or is not finite.
+    ParameterError
+        When the law's parameters are bad.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.laws import resolve
+    >>> ex = fd.examples.paper_example()
+    >>> law = fd.LinearLaw(ex.controller.gain)
+    >>> resolve(ex.scheme("lifted midpoint"), law).through_scheme
+    True
+    >>> resolve(ex.scheme("euler"), law)
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: simulate: LinearLaw(...) needs a linearization on Euler scheme of ...
+    """
     scheme_lin = dsys.linearization if isinstance(dsys, FLScheme) else None
     system = dsys.system
     if isinstance(controller, LinearLaw):
@@ -269,7 +615,35 @@ def resolve(dsys: DiscreteSystem, controller, owner: str = "simulate") -> Law:
 
 def loop_params(system, law: Law, params, owner: str) -> tuple:
     """The parameter values of a loop: from ``params`` (a mapping), else the law's own; both
-    given and different is an error."""
+    given and different is an error.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    law : Law
+    params : mapping or None
+    owner : str
+        Named in messages.
+
+    Returns
+    -------
+    tuple of float
+
+    Raises
+    ------
+    ParameterError
+        When ``params`` is bad, differs from the law's own values, or is missing while the
+        system has parameters and the law carries none.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.laws import loop_params, resolve
+    >>> ex = fd.examples.flexible_joint()
+    >>> scheme = ex.scheme()
+    >>> loop_params(scheme.system, resolve(scheme, ex.controller), None, "doc")
+    (1.0, 1.0, 20.0, 5.0)
+    """
     if params is not None:
         pv = system.param_values(params, owner)
         if law.pv is not None and law.pv != pv:
@@ -282,10 +656,46 @@ def loop_params(system, law: Law, params, owner: str) -> tuple:
 
 
 def theta_of(dsys) -> float:
-    """θ of an FL scheme's map (0 for any other scheme)."""
+    """θ of an FL scheme's map (0 for any other scheme).
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.laws import theta_of
+    >>> ex = fd.examples.paper_example()
+    >>> theta_of(ex.scheme("lifted midpoint")), theta_of(ex.scheme("euler"))
+    (0.5, 0.0)
+    """
     return float(dsys.theta) if isinstance(dsys, FLScheme) else 0.0
 
 
 def uses_scheme_feedback(dsys, law: Law) -> bool:
-    """Whether μ_k is the scheme's feedback at a base point other than ξ_k (θ ≠ 0)."""
+    """Whether μ_k is the scheme's feedback at a base point other than ξ_k (θ ≠ 0).
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    law : Law
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.laws import resolve, uses_scheme_feedback
+    >>> ex = fd.examples.paper_example()
+    >>> law = fd.LinearLaw(ex.controller.gain)
+    >>> [uses_scheme_feedback(s, resolve(s, law)) for s in (ex.scheme(), ex.scheme("lifted midpoint"))]
+    [False, True]
+    """
     return law.through_scheme and theta_of(dsys) != 0
