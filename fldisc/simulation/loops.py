@@ -427,7 +427,48 @@ def _resume(ctx, kernel, kind, xc, k, status, X, U, r, zc, parts):
 def initial_state(lin, z0, near, params=None, pieces: int = 16) -> np.ndarray:
     """ξ_0 = Φ⁻¹(z0) on the branch of Φ⁻¹ through ``near``: Newton continued along the segment
     from Φ(near) to z0 in ``pieces`` steps. DomainError if the continuation fails (z0 has no
-    preimage on that branch, e.g. (z3 + 1)² < 4·z4·z5 for Example 1)."""
+    preimage on that branch, e.g. (z3 + 1)² < 4·z4·z5 for Example 1).
+
+    Parameters
+    ----------
+    lin : Linearization
+    z0 : array-like, (n,)
+        The wanted Φ(ξ_0).
+    near : array-like, (n,)
+        A regular state on the wanted branch.
+    params : mapping, optional
+        Values of the system's parameters (required when it has any).
+    pieces : int, optional
+        Newton solves along the segment (default 16).
+
+    Returns
+    -------
+    numpy.ndarray, (n,)
+        ξ_0 with Φ(ξ_0) = z0.
+
+    Raises
+    ------
+    DomainError
+        When the continuation fails, or ``near`` is outside the domain of Φ.
+    SingularPointError
+        When ``near`` is on the singular set.
+    DimensionError, NonFiniteError, InvalidInputError
+        When z0 or ``near`` is not one finite point of length n.
+    ParameterError
+        When ``params`` is missing a value or holds a bad one.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import initial_state
+    >>> ex = fd.examples.paper_example()
+    >>> initial_state(ex.linearization, [0.1, 0.0, 0.0, 0.0, 0.0], near=ex.x0).round(6).tolist()
+    [0.1, 0.0, 0.0, 0.0, 0.0]
+    >>> initial_state(ex.linearization, [0.0, 0.0, 0.0, 1.0, 1.0], near=ex.x0)
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.DomainError: initial_state: z0 = [0.0, 0.0, 0.0, 1.0, 1.0] is outside the domain of Φ⁻¹ on the branch through ...
+    """
     n = lin.system.n
     z0, near = initial(z0, n, "initial_state"), initial(near, n, "initial_state")
     if z0.ndim != 1 or near.ndim != 1:
@@ -470,7 +511,38 @@ def applicable(dsys, law: Law) -> tuple[str, ...]:
 
 def methods_for(dsys: DiscreteSystem, controller) -> tuple[str, ...]:
     """The methods ``simulate`` can use for this scheme and controller, fastest first; the last
-    is always "step", the honest loop."""
+    is always "step", the honest loop.
+
+    "compiled" needs a C compiler, a gain law and a scheme explicit in a chart (Euler; the
+    lifted forward scheme) not using a base-point feedback; "linear" needs an FL scheme and the
+    linear law on its own linearization, applied through its feedback (or θ = 0).
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    controller : FeedbackLaw, LinearLaw, TrackingLaw or callable
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    InvalidInputError
+        When the controller does not fit the scheme (see :func:`~fldisc.simulation.laws.resolve`).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import methods_for
+    >>> ex = fd.examples.paper_example()
+    >>> methods_for(ex.scheme("lifted forward"), ex.controller)
+    ('compiled', 'linear', 'step')
+    >>> methods_for(ex.scheme("lifted midpoint"), fd.LinearLaw(ex.controller.gain))
+    ('linear', 'step')
+    >>> methods_for(ex.scheme("lifted midpoint"), ex.controller)
+    ('step',)
+    """
     return applicable(dsys, resolve(dsys, controller, "methods_for"))
 
 
@@ -488,11 +560,14 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     controller : FeedbackLaw, LinearLaw or callable ξ ↦ μ
         See :mod:`fldisc.simulation.laws`.
     h : float, optional
-        The step (default: the scheme's numeric step). T : float, the horizon (a multiple of h).
+        The step (default: the scheme's numeric step).
+    T : float
+        The horizon, a multiple of h (required).
     method : {"auto", "compiled", "linear", "step"}
         "auto" takes "compiled" for one trajectory and "linear" for a batch when they apply,
         then the other, then "step".
     on_failure : {"raise", "return"}
+        Raise the failure (default), or return the trajectory with its ``failures``.
     bound_factor : float
         A state with ‖ξ_k‖∞ > bound_factor·max(1, ‖ξ_0‖∞) counts as diverged.
     params : mapping, optional
@@ -508,8 +583,18 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
 
     Raises
     ------
-    StepSizeError, HorizonError, DimensionError, NonFiniteError, ParameterError, InvalidInputError
-        Bad input, naming the value.
+    StepSizeError
+        h missing for a symbolic scheme, or not a positive finite number.
+    HorizonError
+        T missing, not positive and finite, or not a multiple of h.
+    DimensionError, NonFiniteError
+        x0 not of shape (n,) or (N, n), or not finite.
+    ParameterError
+        Missing or bad parameter values, or ``params`` differing from the law's own.
+    InvalidInputError
+        A bad ``dsys``, ``method``, ``on_failure``, ``bound_factor`` or ``keep``, a controller
+        that does not fit the scheme, or a ``method`` that does not apply (the message lists
+        those that do).
     SingularPointError, DomainError
         x0 on the singular set of Φ, or outside its domain.
     DivergenceError, LeftDomainError
@@ -523,6 +608,18 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     >>> traj = fd.simulate(scheme, ex.x0, ex.controller, T=ex.T)
     >>> traj.x.shape, bool(abs(traj.x[-1]).max() < 1e-2)
     ((1001, 5), True)
+
+    A batch of three initial states, keeping only the initial and final ones; every method
+    gives the same trajectory as the honest loop:
+
+    >>> import numpy as np
+    >>> X0 = ex.x0 + 0.01 * np.arange(3)[:, None]
+    >>> batch = fd.simulate(scheme, X0, ex.controller, T=1.0, keep="final")
+    >>> batch.x.shape, batch.t.tolist()
+    ((3, 2, 5), [0.0, 1.0])
+    >>> honest = fd.simulate(scheme, X0[2], ex.controller, T=1.0, method="step")
+    >>> bool(np.allclose(batch.x[2, -1], honest.x[-1], rtol=0, atol=1e-12))
+    True
     """
     if not isinstance(dsys, DiscreteSystem):
         raise InvalidInputError(f"simulate: dsys must be a DiscreteSystem, got {type(dsys).__name__}")
