@@ -18,6 +18,25 @@ from .trajectory import Trajectory
 def global_error(traj: Trajectory, ref: Trajectory, ord=2) -> np.ndarray:
     """‖ξ(t_k) − ξ_k‖ (2-norm by default) on the common grid: shape (K+1,), or (N, K+1) for a batch.
 
+    Parameters
+    ----------
+    traj, ref : Trajectory
+        On the same grid (to 1e-12), with states of the same shape.
+    ord : optional
+        The norm, as ``numpy.linalg.norm`` takes it (default 2).
+
+    Returns
+    -------
+    numpy.ndarray
+        NaN where either state is NaN (after a failure).
+
+    Raises
+    ------
+    InvalidInputError
+        When an argument is not a Trajectory or the grids differ.
+    DimensionError
+        When the states have different shapes.
+
     Examples
     --------
     >>> import numpy as np, fldisc as fd
@@ -37,7 +56,44 @@ def global_error(traj: Trajectory, ref: Trajectory, ord=2) -> np.ndarray:
 
 
 def local_error(dsys: DiscreteSystem, x0, u, hs, params=None) -> np.ndarray:
-    """‖x_1 − x(h)‖∞ for each h in ``hs``: one step of ``dsys`` against the exact flow with u held."""
+    """‖x_1 − x(h)‖∞ for each h in ``hs``: one step of ``dsys`` against the exact flow with u held.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    x0 : array-like, (n,)
+    u : array-like, (m,)
+        The input, held (the plant's μ for an extended system).
+    hs : iterable of float
+        Step sizes.
+    params : mapping, optional
+        Values of the system's parameters (required when it has any).
+
+    Returns
+    -------
+    numpy.ndarray, (len(hs),)
+
+    Raises
+    ------
+    InvalidInputError
+        When ``dsys`` is not a DiscreteSystem.
+    StepSizeError, DimensionError, NonFiniteError, ParameterError
+        When a step, x0, u or the parameters are bad.
+    ConvergenceError, SingularPointError, DomainError
+        When a step of the scheme (or the exact flow) fails.
+
+    Examples
+    --------
+    A first-order scheme has local errors O(h²):
+
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import local_error, observed_order
+    >>> ex = fd.examples.paper_example()
+    >>> hs = [0.02, 0.01, 0.005]
+    >>> errors = local_error(ex.scheme("euler"), ex.x0, [0.1, -0.1], hs)
+    >>> round(observed_order(errors, hs), 1)
+    2.0
+    """
     if not isinstance(dsys, DiscreteSystem):
         raise InvalidInputError(f"local_error: expected a DiscreteSystem, got {type(dsys).__name__}")
     x0, u = np.asarray(x0, float), np.asarray(u, float)
@@ -49,6 +105,23 @@ def observed_order(errors, hs) -> float:
     """The slope of log(error) against log(h), fitted by least squares.
 
     For local errors of a method of order p the slope is p + 1; for global errors it is p.
+
+    Parameters
+    ----------
+    errors : array-like
+        Positive finite errors, one per step size.
+    hs : array-like
+        Positive finite step sizes (at least two).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InvalidInputError
+        When there are fewer than two pairs, the shapes differ, or a value is not positive and
+        finite.
 
     Examples
     --------
@@ -69,7 +142,37 @@ def observed_order(errors, hs) -> float:
 @dataclass(frozen=True, eq=False)
 class ConvergenceStudy:
     """Global errors max_k ‖ξ(t_k) − ξ_k‖ for each h, against the reference ``loop``, and the
-    fitted order (slope of log error against log h)."""
+    fitted order (slope of log error against log h).
+
+    Returned by :func:`convergence_study`.
+
+    Parameters
+    ----------
+    hs : numpy.ndarray
+        The step sizes.
+    errors : numpy.ndarray
+        The maximum global error for each.
+    order : float
+        :func:`observed_order` of them.
+    loop : str
+        The reference loop.
+    T : float
+        The horizon.
+    trajectories : tuple of Trajectory, optional
+        The discrete runs, one per h.
+
+    Attributes
+    ----------
+    hs, errors, order, loop, T, trajectories
+        As given; the dataclass is frozen.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from fldisc.simulation import ConvergenceStudy
+    >>> ConvergenceStudy(np.array([0.1, 0.05]), np.array([0.2, 0.1]), 1.0, "continuous", 1.0)
+    ConvergenceStudy(loop='continuous', order=1.000, hs=[0.1, 0.05])
+    """
 
     hs: np.ndarray
     errors: np.ndarray
@@ -84,7 +187,35 @@ class ConvergenceStudy:
 
 def controller_for_reference(dsys, controller):
     """The law a reference loop uses for ``controller`` on ``dsys``: a LinearLaw gets the scheme's
-    linearization attached (its continuous form is α + βKΦ)."""
+    linearization attached (its continuous form is α + βKΦ).
+
+    A TrackingLaw without a linearization gets the scheme's too; any other controller is
+    returned as it is.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    controller : FeedbackLaw, LinearLaw, TrackingLaw or callable
+
+    Returns
+    -------
+    object
+        The controller, with a linearization attached where it needed one.
+
+    Raises
+    ------
+    InvalidInputError
+        When a LinearLaw or TrackingLaw has no linearization and ``dsys`` has none either.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import controller_for_reference
+    >>> ex = fd.examples.paper_example()
+    >>> law = controller_for_reference(ex.scheme(), fd.LinearLaw(ex.controller.gain))
+    >>> law.linearization is ex.linearization
+    True
+    """
     if isinstance(controller, (LinearLaw, TrackingLaw)) and controller.linearization is None:
         lin = getattr(dsys, "linearization", None)
         if lin is None:
@@ -99,7 +230,51 @@ def controller_for_reference(dsys, controller):
 def convergence_study(dsys, x0, controller, hs, T, loop: str = "continuous", *, method="auto",
                       rtol: float = REF_RTOL, atol: float = REF_ATOL, params=None) -> ConvergenceStudy:
     """The maximum global error over [0, T] for each h in ``hs`` against the reference ``loop``, and
-    :func:`observed_order` of it."""
+    :func:`observed_order` of it.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    x0 : array-like, (n,)
+    controller : FeedbackLaw, LinearLaw, TrackingLaw or callable
+    hs : array-like
+        At least two step sizes; T must be a multiple of each.
+    T : float
+        The horizon.
+    loop : {"continuous", "sampled", "digital", "replay"}, optional
+        The reference (default "continuous").
+    method : str, optional
+        Passed to :func:`~fldisc.simulate` (default "auto").
+    rtol, atol : float, optional
+        Tolerances of the reference solutions.
+    params : mapping, optional
+        Values of the system's parameters.
+
+    Returns
+    -------
+    ConvergenceStudy
+
+    Raises
+    ------
+    InvalidInputError
+        When fewer than two step sizes are given, or as :func:`~fldisc.simulate` and
+        :func:`~fldisc.reference_trajectory` do.
+    HorizonError
+        When T is not a multiple of some h.
+    DivergenceError, LeftDomainError
+        When a run or a reference fails.
+
+    Examples
+    --------
+    The Euler scheme of Example 1 converges with order 1 to the continuous loop:
+
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import convergence_study
+    >>> ex = fd.examples.paper_example()
+    >>> study = convergence_study(ex.scheme("euler"), ex.x0, ex.controller, [0.02, 0.01], T=1.0)
+    >>> study.errors.round(4).tolist(), round(study.order, 1)
+    ([0.0316, 0.0151], 1.1)
+    """
     hs = np.asarray(hs, dtype=float)
     if hs.ndim != 1 or hs.size < 2:
         raise InvalidInputError("convergence_study: give at least two step sizes")

@@ -37,7 +37,38 @@ LOOPS = ("continuous", "sampled", "digital", "replay")
 
 class RefLaw:
     """The continuous-time law of a reference loop: gain form (lin, K), a tracking law
-    μ = α + β(w(t) + K(Φ − r(t))), or a callable."""
+    μ = α + β(w(t) + K(Φ − r(t))), or a callable.
+
+    Built by :func:`ref_law`.
+
+    Parameters
+    ----------
+    lin : Linearization or None
+    K : array-like, optional
+        The gain (gain form and tracking law).
+    fn : callable, optional
+        ξ ↦ μ (then ``lin`` only serves the singular-set checks).
+    pv : tuple of float, optional
+        The parameter values the law carries.
+    tracking : TrackingLaw, optional
+
+    Attributes
+    ----------
+    lin, fn, pv, tracking
+        As given.
+    K : numpy.ndarray or None
+    kv : list of float or None
+        K flattened row by row.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.references import ref_law
+    >>> ex = fd.examples.paper_example()
+    >>> law = ref_law(ex.extended, fd.LinearLaw(ex.controller.gain, ex.linearization))
+    >>> law(ex.x0, ()).round(3).tolist()
+    [-7.236, -1.818]
+    """
 
     def __init__(self, lin: Linearization | None, K=None, fn=None, pv=None, tracking=None):
         self.lin, self.fn, self.pv, self.tracking = lin, fn, pv, tracking
@@ -45,6 +76,31 @@ class RefLaw:
         self.kv = None if K is None else [float(k) for k in np.ravel(K)]
 
     def __call__(self, xi, pv, t=0.0) -> np.ndarray:
+        """μ at the state ξ and time t.
+
+        Parameters
+        ----------
+        xi : array-like, (n,)
+        pv : sequence of float
+            Parameter values.
+        t : float, optional
+            The time (used by a tracking law only; default 0).
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+            Not checked for regularity: NaN or inf on the singular set.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.references import RefLaw
+        >>> ex = fd.examples.paper_example()
+        >>> RefLaw(ex.linearization, ex.controller.gain)(ex.x0, ()).round(3).tolist()
+        [-7.236, -1.818]
+        >>> RefLaw(None, fn=lambda xi: np.ones(2))(ex.x0, ()).tolist()
+        [1.0, 1.0]
+        """
         if self.fn is not None:
             return np.asarray(self.fn(xi), dtype=float).reshape(-1)
         xi = np.asarray(xi, float)
@@ -56,7 +112,38 @@ class RefLaw:
 
 
 def ref_law(system, controller) -> RefLaw:
-    """The reference form of a controller (a LinearLaw in its continuous form)."""
+    """The reference form of a controller (a LinearLaw in its continuous form).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        The system the law must be for.
+    controller : FeedbackLaw, LinearLaw, TrackingLaw or callable
+
+    Returns
+    -------
+    RefLaw
+
+    Raises
+    ------
+    InvalidInputError
+        When a LinearLaw or TrackingLaw has no linearization, the law is for another system, or
+        the controller is of no known kind.
+    ParameterError
+        When the law's parameters are bad.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.references import ref_law
+    >>> ex = fd.examples.paper_example()
+    >>> ref_law(ex.extended, ex.controller).kv[:3]
+    [-10.0, -10.0, -10.0]
+    >>> ref_law(ex.extended, fd.LinearLaw(ex.controller.gain))
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: reference_trajectory: a LinearLaw needs its linearization ...
+    """
     if isinstance(controller, TrackingLaw):
         lin = controller.linearization
         if lin is None:
@@ -84,7 +171,41 @@ def ref_law(system, controller) -> RefLaw:
 
 
 def exact_step(system: ControlAffineSystem, x0, u, h: float, params=None) -> np.ndarray:
-    """x(h) for dx/dt = f(x) + g(x)u with u held constant and x(0) = x0 (DOP853, tight tolerances)."""
+    """x(h) for dx/dt = f(x) + g(x)u with u held constant and x(0) = x0 (DOP853, tight tolerances).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    x0 : array-like, (n,)
+    u : array-like, (m,)
+        The input, held on [0, h].
+    h : float
+        The time to flow.
+    params : mapping, optional
+        Values of the system's parameters (required when it has any).
+
+    Returns
+    -------
+    numpy.ndarray, (n,)
+        Computed with rtol ``REF_RTOL`` and atol ``REF_ATOL``.
+
+    Raises
+    ------
+    ConvergenceError
+        When ``solve_ivp`` fails.
+    ParameterError
+        When ``params`` is missing a value or holds a bad one.
+
+    Examples
+    --------
+    A double integrator under u = 1 for one second:
+
+    >>> import sympy as sp, fldisc as fd
+    >>> p, v, u = sp.symbols("p v u", real=True)
+    >>> double = fd.ControlAffineSystem([p, v], [v, 0], [[0], [1]], [u])
+    >>> fd.simulation.exact_step(double, [0.0, 0.0], [1.0], 1.0).round(12).tolist()
+    [0.5, 1.0]
+    """
     pv = system.param_values(params, "exact_step")
     return _flow(system, np.asarray(x0, float), tuple(map(float, u)), 0.0, float(h), pv, REF_RTOL, REF_ATOL)
 
@@ -112,12 +233,33 @@ def reference_trajectory(sys, controller, x0, t, loop: str = "continuous", *, co
     t : grid or Trajectory
         A Trajectory gives its grid and, for "replay", its controls (and its parameter values).
     loop : {"continuous", "sampled", "digital", "replay"}
+    controls : array-like, (len(t) − 1, m), optional
+        The controls μ_k to replay (default: those of a Trajectory given as ``t``).
+    rtol, atol : float, optional
+        The tolerances of ``solve_ivp`` (default ``REF_RTOL``, ``REF_ATOL``).
     params : mapping, optional
+        Parameter values (default: the law's own, else those of a Trajectory given as ``t``).
+
+    Returns
+    -------
+    Trajectory
+        ``h`` None, ``label`` "reference: <loop> loop", ``u`` the law along the reference (for
+        the continuous loop, μ(ξ(t_k))); a batch for a batch of x0.
 
     Raises
     ------
     LeftDomainError, DivergenceError
         When the reference reaches the singular set or blows up (naming the time and state).
+    InvalidInputError
+        A bad ``sys``, ``loop``, grid or controller, or "replay" without controls.
+    DimensionError, NonFiniteError
+        x0 or the controls of the wrong shape or not finite.
+    SingularPointError, DomainError
+        x0 on the singular set, or outside the domain of Φ.
+    ConvergenceError
+        When ``solve_ivp`` fails on a step of a piecewise loop.
+    ParameterError
+        Missing or bad parameter values.
 
     Examples
     --------
@@ -128,6 +270,12 @@ def reference_trajectory(sys, controller, x0, t, loop: str = "continuous", *, co
     >>> ref = fd.reference_trajectory(ex.extended, ex.controller, ex.x0, traj)
     >>> bool(fd.global_error(traj, ref).max() < 0.02)
     True
+
+    Replaying the discrete controls open loop on the exact flow:
+
+    >>> replay = fd.reference_trajectory(ex.extended, None, ex.x0, traj, loop="replay")
+    >>> replay.label, bool((replay.u == traj.u).all())
+    ('reference: replay loop', True)
     """
     if isinstance(sys, DiscreteSystem):
         sys = sys.system

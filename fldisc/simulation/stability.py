@@ -18,7 +18,38 @@ def _gain_for(scheme, K):
 
 
 def closed_loop_matrix(scheme: FLScheme, K, h: float) -> np.ndarray:
-    """A_h + B_hK: the discrete closed loop z_{k+1} = (A_h + B_hK)z_k of an FL scheme under v = Kz."""
+    """A_h + B_hK: the discrete closed loop z_{k+1} = (A_h + B_hK)z_k of an FL scheme under v = Kz.
+
+    Parameters
+    ----------
+    scheme : FLScheme
+    K : array-like, (m, n)
+    h : float
+        The step.
+
+    Returns
+    -------
+    numpy.ndarray, (n, n)
+
+    Raises
+    ------
+    InvalidInputError
+        When ``scheme`` is not an FLScheme or K is not numeric.
+    DimensionError, NonFiniteError
+        When K is not a finite m×n matrix.
+    StepSizeError
+        When h is not positive and finite.
+
+    Examples
+    --------
+    On the second chain of Example 1 (v2 = −10(z4 + z5)) with the forward map:
+
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import closed_loop_matrix
+    >>> ex = fd.examples.paper_example()
+    >>> closed_loop_matrix(ex.scheme(), ex.controller.gain, 0.01)[3:, 3:].round(4).tolist()
+    [[1.0, 0.01], [-0.1, 0.9]]
+    """
     if not isinstance(scheme, FLScheme):
         raise InvalidInputError("closed_loop_matrix: needs an FL scheme (fl_discretization)")
     Ah, Bh = scheme.linear_matrices(step_value(h, "closed_loop_matrix"))
@@ -26,7 +57,34 @@ def closed_loop_matrix(scheme: FLScheme, K, h: float) -> np.ndarray:
 
 
 def closed_loop_eigenvalues(scheme: FLScheme, K, hs) -> np.ndarray:
-    """Eigenvalues of A_h + B_hK for each h in ``hs``: shape (len(hs), n), sorted by modulus."""
+    """Eigenvalues of A_h + B_hK for each h in ``hs``: shape (len(hs), n), sorted by modulus.
+
+    Parameters
+    ----------
+    scheme : FLScheme
+    K : array-like, (m, n)
+    hs : float or array-like
+        Step sizes.
+
+    Returns
+    -------
+    numpy.ndarray of complex, (len(hs), n)
+        Each row ordered by decreasing modulus (stable sort).
+
+    Raises
+    ------
+    InvalidInputError, DimensionError, NonFiniteError, StepSizeError
+        As :func:`closed_loop_matrix`.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> from fldisc.simulation import closed_loop_eigenvalues
+    >>> ex = fd.examples.paper_example()
+    >>> ev = closed_loop_eigenvalues(ex.scheme(), ex.controller.gain, [0.01, 0.1])
+    >>> ev.shape, np.abs(ev[:, 0]).round(3).tolist()
+    ((2, 5), [0.995, 0.955])
+    """
     out = []
     for h in np.atleast_1d(np.asarray(hs, dtype=float)):
         ev = np.linalg.eigvals(closed_loop_matrix(scheme, K, float(h)))
@@ -35,14 +93,70 @@ def closed_loop_eigenvalues(scheme: FLScheme, K, hs) -> np.ndarray:
 
 
 def spectral_radius(scheme: FLScheme, K, h: float) -> float:
-    """max |λ(A_h + B_hK)|."""
+    """max |λ(A_h + B_hK)|.
+
+    Parameters
+    ----------
+    scheme : FLScheme
+    K : array-like, (m, n)
+    h : float
+
+    Returns
+    -------
+    float
+        Below 1 iff the discrete loop in z is asymptotically stable.
+
+    Raises
+    ------
+    InvalidInputError, DimensionError, NonFiniteError, StepSizeError
+        As :func:`closed_loop_matrix`.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import spectral_radius
+    >>> ex = fd.examples.paper_example()
+    >>> round(spectral_radius(ex.scheme(), ex.controller.gain, 0.01), 4)
+    0.9951
+    """
     return float(np.max(np.abs(np.linalg.eigvals(closed_loop_matrix(scheme, K, h)))))
 
 
 def largest_stable_step(scheme: FLScheme, K, h_max: float = 10.0, samples: int = 400) -> float:
     """The end h* of the stability interval (0, h*): the smallest h at which the spectral radius of
     A_h + B_hK reaches 1, found on a log grid in [1e-6, h_max] and refined by bisection to 1e-12
-    (relative). Returns inf if the loop is stable on the whole grid, 0.0 if it is unstable at 1e-6."""
+    (relative). Returns inf if the loop is stable on the whole grid, 0.0 if it is unstable at 1e-6.
+
+    Parameters
+    ----------
+    scheme : FLScheme
+    K : array-like, (m, n)
+    h_max : float, optional
+        The end of the grid (default 10).
+    samples : int, optional
+        Grid points (default 400).
+
+    Returns
+    -------
+    float
+        h* (the first crossing found on the grid; a loop that becomes stable again beyond it
+        is not looked at).
+
+    Raises
+    ------
+    InvalidInputError, DimensionError, NonFiniteError
+        As :func:`closed_loop_matrix`.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import largest_stable_step
+    >>> ex = fd.examples.paper_example()
+    >>> round(largest_stable_step(ex.scheme(), ex.controller.gain), 6)
+    0.221886
+    >>> largest_stable_step(ex.scheme(), ex.controller.gain, h_max=0.1, samples=20)
+    inf
+    """
     grid = np.geomspace(1e-6, h_max, samples)
     rho = np.array([spectral_radius(scheme, K, h) for h in grid])
     if rho[0] >= 1:
