@@ -24,7 +24,26 @@ GALLERY = {"paper Example 1": paper_example, "PVTOL": pvtol, "unicycle": unicycl
 
 def gallery(linearizable_only: bool = False) -> dict:
     """{name: Example} for every system of the gallery (only the feedback-linearizable ones when
-    ``linearizable_only``)."""
+    ``linearizable_only``).
+
+    Parameters
+    ----------
+    linearizable_only : bool, optional
+        Leave out the systems without a linearization (default False).
+
+    Returns
+    -------
+    dict
+        {name: Example}, in the order of ``GALLERY``; each built with its default arguments
+        (and remembered by its function).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> everything, linearizable = fd.examples.gallery(), fd.examples.gallery(linearizable_only=True)
+    >>> sorted(set(everything) - set(linearizable))
+    ['ball and beam', 'cart-pole']
+    """
     out = {name: make() for name, make in GALLERY.items()}
     return {k: v for k, v in out.items() if v.is_linearizable or not linearizable_only}
 

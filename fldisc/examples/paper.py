@@ -21,12 +21,19 @@ def paper_example() -> Example:
     "Simulation Results": ξ(0) = ((0.5, 0.2, 0.1, 0.2), 0), h = 10⁻², T = 10 s, and the law
     v = (−10(z1 + z2 + z3), −10(z4 + z5)) with z = Φ(ξ).
 
+    Returns
+    -------
+    Example
+        Built once per process.
+
     Examples
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> ex.linearization.relative_degrees, ex.x0.tolist()
     ((3, 2), [0.5, 0.2, 0.1, 0.2, 0.0])
+    >>> ex.linearization.phi.T
+    Matrix([[x1 - x2**2, x2, w*x4 + x3, x4, w*x3 + w]])
     """
     x1, x2, x3, x4, w = sp.symbols("x1 x2 x3 x4 w", real=True)
     u1, u2, mu1, mu2 = sp.symbols("u1 u2 mu1 mu2", real=True)

@@ -19,6 +19,30 @@ def two_tanks(c1: float = 0.5, c2: float = 0.4, level: float = 1.0) -> Example:
     ẋ₂ = c₁√x₁ − c₂√x₂, levels x₁, x₂ > 0 (declared positive). The output x₂ − ℓ (the second
     level from its set point ℓ, a parameter) has relative degree 2, with decoupling c₁/(2√x₁):
     static feedback linearizable on the whole domain; x₁ = 0 is its boundary, not a singular set.
+
+    Parameters
+    ----------
+    c1, c2 : float, optional
+        Outflow coefficients, > 0 (defaults 0.5, 0.4).
+    level : float, optional
+        The set point ℓ > 0 (default 1).
+
+    Returns
+    -------
+    Example
+        Built once per argument values.
+
+    Raises
+    ------
+    ParameterError
+        When a value is not a positive finite number.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.two_tanks().linearization
+    >>> lin.phi.T, lin.singular_set
+    (Matrix([[-ell + x2, c1*sqrt(x1) - c2*sqrt(x2)]]), ())
     """
     x1, x2 = sp.symbols("x1 x2", positive=True)
     u = sp.Symbol("u", real=True)
@@ -34,7 +58,32 @@ def two_tanks(c1: float = 0.5, c2: float = 0.4, level: float = 1.0) -> Example:
 def lander(g: float = 1.6, H: float = 10.0) -> Example:
     """A vertical lander whose state is called like fldisc's own step: altitude h and speed v,
     ḣ = v, v̇ = e^{−h/H}u − g (an engine whose thrust falls with the air density). Output h,
-    relative degree 2, decoupling e^{−h/H} > 0: the singular set is empty."""
+    relative degree 2, decoupling e^{−h/H} > 0: the singular set is empty.
+
+    Parameters
+    ----------
+    g : float, optional
+        Gravity, > 0 (default 1.6).
+    H : float, optional
+        The scale height of the density, > 0 (default 10).
+
+    Returns
+    -------
+    Example
+        Its scheme's step symbol is h_ (h is taken); built once per argument values.
+
+    Raises
+    ------
+    ParameterError
+        When a value is not a positive finite number.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.lander()
+    >>> ex.system.x, ex.scheme().h, ex.linearization.singular_set
+    ((h, v), h_, ())
+    """
     h, v, u = sp.symbols("h v u", real=True)
     gs, Hs = sp.symbols("g H", positive=True)
     plant = ControlAffineSystem(x=[h, v], f=[v, -gs], g=[[0], [sp.exp(-h / Hs)]], u=[u], params=[gs, Hs],
@@ -48,7 +97,32 @@ def lander(g: float = 1.6, H: float = 10.0) -> Example:
 def two_masses(k: float = 1.0, k3: float = 0.5, m1: float = 1.0, m2: float = 1.0) -> Example:
     """Two masses joined by a hardening spring (force k d + k₃ d³, d = p₂ − p₁), the force u on
     the first: states p1, v1, p2, v2 (v1 is also the name fldisc would give a new input). The
-    far position p₂ has relative degree 4 with decoupling (k + 3k₃d²)/(m₁m₂) > 0."""
+    far position p₂ has relative degree 4 with decoupling (k + 3k₃d²)/(m₁m₂) > 0.
+
+    Parameters
+    ----------
+    k, k3 : float, optional
+        Linear and cubic spring constants, > 0 (defaults 1, 0.5).
+    m1, m2 : float, optional
+        The masses, > 0 (default 1 each).
+
+    Returns
+    -------
+    Example
+        Built once per argument values.
+
+    Raises
+    ------
+    ParameterError
+        When a value is not a positive finite number.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.two_masses().linearization
+    >>> lin.relative_degrees, lin.v, lin.singular_set
+    ((4,), (v_1,), ())
+    """
     p1, v1, p2, v2, u = sp.symbols("p1 v1 p2 v2 u", real=True)
     ks, k3s, m1s, m2s = sp.symbols("k k3 m1 m2", positive=True)
     spring = ks * (p2 - p1) + k3s * (p2 - p1) ** 3
@@ -65,7 +139,30 @@ def curved_chain(n: int = 4) -> Example:
     """An integrator chain ζ̇ᵢ = ζᵢ₊₁, ζ̇ₙ = u seen in curved coordinates named z1 … zn (the names
     fldisc gives linear coordinates): ζ = Φ(z) = (z₁, z₂ + z₁², …, zₙ + zₙ₋₁²), i.e.
     ż = DΦ⁻¹(AΦ(z) + Bu). Output z₁, relative degree n; DΦ is unit lower triangular, so the
-    singular set is empty and Φ⁻¹ is polynomial."""
+    singular set is empty and Φ⁻¹ is polynomial.
+
+    Parameters
+    ----------
+    n : int, optional
+        The length, ≥ 2 (default 4).
+
+    Returns
+    -------
+    Example
+        Its linear coordinates are named z_1, … (z1, … are taken); built once per n.
+
+    Raises
+    ------
+    InvalidInputError
+        When n is not an integer ≥ 2.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.curved_chain(3).linearization
+    >>> lin.phi.T, lin.z
+    (Matrix([[z1, z1**2 + z2, z2**2 + z3]]), (z_1, z_2, z_3))
+    """
     n = as_count(n, "n", "curved_chain", minimum=2)
     z = sp.symbols(f"z1:{n + 1}", real=True)
     u = sp.Symbol("u", real=True)
@@ -86,7 +183,20 @@ def curved_chain(n: int = 4) -> Example:
 @lru_cache(maxsize=None)
 def exp_sqrt_chain() -> Example:
     """ẋ₁ = e^{x₁}x₂, ẋ₂ = √(1 + x₂²)x₃, ẋ₃ = u: a chain whose Φ = (x₁, e^{x₁}x₂, …) has a
-    determinant e^{2x₁}√(1 + x₂²) that never vanishes (the singular set is empty)."""
+    determinant e^{2x₁}√(1 + x₂²) that never vanishes (the singular set is empty).
+
+    Returns
+    -------
+    Example
+        Built once.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> lin = fd.examples.exp_sqrt_chain().linearization
+    >>> sp.simplify(lin.jacobian.det()), lin.singular_set
+    (sqrt(x2**2 + 1)*exp(2*x1), ())
+    """
     x1, x2, x3, u = sp.symbols("x1 x2 x3 u", real=True)
     plant = ControlAffineSystem(x=[x1, x2, x3], f=[sp.exp(x1) * x2, sp.sqrt(1 + x2**2) * x3, 0],
                                 g=[[0], [0], [1]], u=[u], name="exp-sqrt chain")

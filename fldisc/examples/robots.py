@@ -17,7 +17,32 @@ def flexible_joint(I: float = 1.0, J: float = 1.0, k: float = 20.0, MgL: float =
     I q̈₁ + MgL sin q₁ + k(q₁ − q₂) = 0, J q̈₂ − k(q₁ − q₂) = u. Four physical parameters (link
     inertia I, motor inertia J, joint stiffness k, gravity torque MgL); the link angle has
     relative degree 4 and the decoupling "matrix" is k/(IJ), so the system is static feedback
-    linearizable everywhere (the singular set is empty; k = 0 is a parameter singularity).
+    linearizable everywhere (the singular set is empty; k = 0 would make it singular at every
+    state, but k is declared positive, so it is refused as a value and not listed among the
+    ``singular_parameters``).
+
+    Parameters
+    ----------
+    I, J, k, MgL : float, optional
+        Link inertia, motor inertia, joint stiffness, gravity torque; all > 0 (defaults 1, 1,
+        20, 5).
+
+    Returns
+    -------
+    Example
+        State (q₁, ω₁, q₂, ω₂), no compensator; built once per argument values.
+
+    Raises
+    ------
+    ParameterError
+        When a value is not a positive finite number (k = 0 included).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.flexible_joint().linearization
+    >>> lin.relative_degrees, lin.decoupling_matrix, lin.singular_set
+    ((4,), Matrix([[k/(I*J)]]), ())
     """
     q1, w1, q2, w2, u = sp.symbols("q1 omega1 q2 omega2 u", real=True)
     Ii, Jm, kk, mgl = sp.symbols("I J k MgL", positive=True)
@@ -55,6 +80,30 @@ def two_link_arm(m1: float = 1.0, m2: float = 1.0, l1: float = 1.0, l2: float = 
     (q₁, q₂, q̇₁, q̇₂), M(q)q̈ + C(q, q̇) + G(q) = τ. The joint angles are linearizing outputs of
     relative degrees (2, 2) — the computed-torque law; Φ is the identity up to the order of the
     coordinates and the decoupling matrix is M(q)⁻¹, never singular.
+
+    Parameters
+    ----------
+    m1, m2, l1, l2 : float, optional
+        Point masses and link lengths, > 0 (default 1 each).
+    gravity : float, optional
+        g > 0 (default 9.81).
+
+    Returns
+    -------
+    Example
+        State (q₁, q₂, q̇₁, q̇₂); built once per argument values.
+
+    Raises
+    ------
+    ParameterError
+        When a value is not a positive finite number.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.two_link_arm().linearization
+    >>> lin.phi.T, lin.singular_set
+    (Matrix([[q1, qdot1, q2, qdot2]]), ())
     """
     q1, q2, d1, d2, t1, t2 = sp.symbols("q1 q2 qdot1 qdot2 tau1 tau2", real=True)
     m1s, m2s, l1s, l2s, g = sp.symbols("m1 m2 l1 l2 g", positive=True)
@@ -83,6 +132,24 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9
     (M + m)p̈ + ml(θ̈ cos θ − θ̇² sin θ) = F, l θ̈ + p̈ cos θ − g sin θ = 0. Not static feedback
     linearizable: G₁ = span{g, ad_f g} is not involutive (``static_fl_test`` gives the
     bracket). No output has relative degree 4: p and θ have relative degree 2.
+
+    Parameters
+    ----------
+    M, m, l, gravity : float, optional
+        Cart mass, pole mass, pole length, g (defaults 1, 0.1, 0.5, 9.81).
+
+    Returns
+    -------
+    Example
+        With ``linearization`` and ``controller`` None, and ``notes``; built once per values.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.cart_pole()
+    >>> v = fd.static_fl_test(ex.system, params=ex.params)
+    >>> bool(v), v.witness["i"], ex.is_linearizable
+    (False, 1, False)
     """
     p, th, pd, thd, F = sp.symbols("p theta pdot thetadot F", real=True)
     Mc, mp, lp, g = sp.symbols("M m l g", positive=True)
@@ -105,8 +172,31 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9
 def ball_and_beam(B: float = 0.7143, gravity: float = 9.81) -> Example:
     """The ball and beam of Hauser, Sastry & Kokotović (1992): ball position r on a beam at angle
     θ, the beam's angular acceleration u as input: r̈ = B(rθ̇² − g sin θ), θ̈ = u. Not static
-    feedback linearizable (G₂ is not involutive); the ball position has relative degree 3 where
-    rθ̇ ≠ 0 (L_g L_f² r = 2Brθ̇) and none at the equilibrium.
+    feedback linearizable (G₂ is not involutive, and neither is G₁, where ``static_fl_test``
+    stops); the ball position has relative degree 3 where rθ̇ ≠ 0 (L_g L_f² r = 2Brθ̇) and none
+    at the equilibrium.
+
+    Parameters
+    ----------
+    B : float, optional
+        The constant m/(m + J_b/R²) of the rolling ball (default 0.7143).
+    gravity : float, optional
+        g (default 9.81).
+
+    Returns
+    -------
+    Example
+        With ``linearization`` and ``controller`` None, and ``notes``; built once per values.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.ball_and_beam()
+    >>> v = fd.static_fl_test(ex.system, params=ex.params)
+    >>> bool(v), v.witness["i"]
+    (False, 1)
+    >>> fd.relative_degree(ex.system, ex.system.x[0])[0]   # generically, where r·θ̇ ≠ 0
+    3
     """
     r, rd, th, thd, u = sp.symbols("r rdot theta thetadot u", real=True)
     Bs, g = sp.symbols("B g", positive=True)

@@ -23,6 +23,30 @@ def pvtol(epsilon: float = 0.1, gravity: float = 1.0) -> Example:
     two-state compensator on the thrust, u₁ = ζ₁ + εθ̇², ζ̇₁ = ζ₂, ζ̇₂ = μ₁, u₂ = μ₂, makes the
     flat outputs y = (x − ε sin θ, z + ε cos θ) linearizing, with relative degrees (4, 4); the
     singular set is ζ₁ = 0 (no thrust left once the centripetal part εθ̇² is taken out).
+
+    Parameters
+    ----------
+    epsilon : float, optional
+        The coupling ε > 0 (default 0.1).
+    gravity : float, optional
+        g > 0 (default 1); ζ₁(0) = g, hover thrust.
+
+    Returns
+    -------
+    Example
+        Extended state (x, z, θ, ẋ, ż, θ̇, ζ₁, ζ₂); built once per argument values.
+
+    Raises
+    ------
+    ParameterError
+        When ε or g is not a positive finite number.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.pvtol()
+    >>> ex.linearization.relative_degrees, ex.linearization.singular_set, ex.extended.n
+    ((4, 4), (zeta1,), 8)
     """
     x, z, th, xd, zd, thd = sp.symbols("x z theta xdot zdot thetadot", real=True)
     u1, u2 = sp.symbols("u1 u2", real=True)
@@ -50,6 +74,18 @@ def unicycle() -> Example:
     """The unicycle (a wheeled robot): ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω, with an integrator on the
     speed (v̇ = a), inputs (a, ω) and linearizing outputs (x, y); Φ = (x, v cos θ, y, v sin θ),
     singular at v = 0. θ is an angle on the whole line: the simulations follow it continuously.
+
+    Returns
+    -------
+    Example
+        Extended state (x, y, θ, v); built once.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.unicycle().linearization
+    >>> lin.phi.T, lin.singular_set
+    (Matrix([[x, v*cos(theta), y, v*sin(theta)]]), (v,))
     """
     x, y, th, v = sp.symbols("x y theta v", real=True)
     speed, omega, a = sp.symbols("u_v omega a", real=True)
@@ -71,6 +107,28 @@ def kinematic_car(L: float = 1.0) -> Example:
     ẏ = v sin θ, θ̇ = (v/L) tan φ, φ̇ = ω, with two integrators on the speed (v̇ = a, ȧ = j),
     inputs (j, ω) and linearizing outputs (x, y) of the rear axle, relative degrees (3, 3);
     singular at v = 0 (and undefined at φ = ±π/2).
+
+    Parameters
+    ----------
+    L : float, optional
+        The wheelbase, > 0 (default 1).
+
+    Returns
+    -------
+    Example
+        Extended state (x, y, θ, φ, v, a); built once per L.
+
+    Raises
+    ------
+    ParameterError
+        When L is not a positive finite number.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.kinematic_car(L=2.0)
+    >>> ex.linearization.relative_degrees, ex.linearization.singular_set, dict(ex.params)
+    ((3, 3), (v,), {L: 2.0})
     """
     x, y, th, ph = sp.symbols("x y theta phi", real=True)
     speed, omega = sp.symbols("u_v omega", real=True)
