@@ -208,7 +208,7 @@ class BracketWitness(NamedTuple):
 
     The witness of a failed :meth:`Distribution.is_involutive`.
 
-    Attributes
+    Parameters
     ----------
     i, j : int
         Indices of the two fields in the basis (:meth:`Distribution.basis`), i < j.
@@ -216,6 +216,11 @@ class BracketWitness(NamedTuple):
         The fields X_i and X_j.
     bracket : sympy ImmutableMatrix
         [X_i, X_j], which does not lie in the distribution.
+
+    Attributes
+    ----------
+    i, j, a, b, bracket
+        As given (a named tuple).
 
     Examples
     --------

@@ -84,3 +84,24 @@ def built_book(request) -> BuiltBook:
     result = subprocess.run([exe, "build", str(ROOT), "-W", "-n", "--keep-going"], capture_output=True,
                             text=True, cwd=ROOT)
     return BuiltBook(html, result.returncode, result.stdout + result.stderr)
+
+
+# ---------------------------------------------------------------------------------------------
+# Doctests (pytest --doctest-modules over fldisc/): examples whose output needs a C compiler
+# ---------------------------------------------------------------------------------------------
+
+#: Doctests that build generated C (or print which fast methods apply): skipped, like the C
+#: tests of tests/test_numeric.py, on a machine without a C compiler.
+NEEDS_C_COMPILER = ("fldisc.numeric.ccode.build", "fldisc.simulation.kernel.Kernel",
+                    "fldisc.simulation.loops.methods_for")
+
+
+def pytest_collection_modifyitems(config, items):
+    from fldisc.numeric import ccode
+
+    if ccode.compiler() is not None:
+        return
+    skip = pytest.mark.skip(reason="no C compiler on this machine")
+    for item in items:
+        if isinstance(item, pytest.DoctestItem) and item.name.startswith(NEEDS_C_COMPILER):
+            item.add_marker(skip)
