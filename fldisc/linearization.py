@@ -561,6 +561,8 @@ class Linearization(Frozen):
 
         Raises
         ------
+        SingularPointError
+            When closed forms exist but none of them passes through ``at``.
         DimensionError, NonFiniteError, InvalidInputError
             When ``at`` has the wrong length, is not finite, or holds a non-number.
 

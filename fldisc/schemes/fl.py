@@ -305,6 +305,8 @@ class FLScheme(DiscreteSystem):
 
         Raises
         ------
+        SingularPointError
+            When closed forms of Φ⁻¹ exist but none passes through ``at`` (forward map only).
         DimensionError, NonFiniteError, InvalidInputError
             When ``at`` is malformed (forward map only).
 
