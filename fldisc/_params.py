@@ -18,12 +18,12 @@ import sympy as sp
 from .errors import ParameterError
 
 
-def _key_name(key) -> str:
+def _key_name(key, owner: str) -> str:
     if isinstance(key, sp.Symbol):
         return key.name
     if isinstance(key, str):
         return key
-    raise ParameterError(f"parameter keys must be sympy Symbols or their names, got {key!r}")
+    raise ParameterError(f"{owner}: parameter keys must be sympy Symbols or their names, got {key!r}")
 
 
 def _value(sym: sp.Symbol, value, owner: str) -> float:
@@ -102,7 +102,7 @@ def param_values(declared: Sequence[sp.Symbol], given, owner: str) -> tuple[floa
     by_name = {s.name: s for s in declared}
     values: dict[sp.Symbol, float] = {}
     for key, value in given.items():
-        name = _key_name(key)
+        name = _key_name(key, owner)
         sym = by_name.get(name)
         if sym is None:
             known = ", ".join(by_name) or "none"

@@ -401,6 +401,8 @@ class Distribution(Frozen):
         ------
         NotSympyError
             When v is not sympy (or a list of sympy).
+        DimensionError
+            When v has not n components.
         UndecidedError
             When no sampled point lies in the domain.
 
@@ -413,6 +415,8 @@ class Distribution(Frozen):
         (True, False)
         """
         v = _column(v, owner="Distribution.contains")
+        if v.rows != len(self.x):
+            raise DimensionError(f"Distribution.contains: a field of {v.rows} components on {len(self.x)} coordinates")
         return self._generic_rank(self.matrix.row_join(v)) == self.rank()
 
     @cached_property

@@ -494,9 +494,9 @@ class Linearization(Frozen):
         Raises
         ------
         NonFiniteError
-            When z is not finite or does not have n entries.
+            When z or ``guess`` is not finite.
         DimensionError
-            When ``guess`` has the wrong shape.
+            When z or ``guess`` has not n entries.
         SingularPointError, DomainError
             When ``guess`` is not a regular point, or DΦ is singular along the iteration.
         ConvergenceError
@@ -513,10 +513,7 @@ class Linearization(Frozen):
         >>> bool(np.allclose(x, ex.x0))
         True
         """
-        z = np.asarray(z, dtype=float)
-        if z.shape != (self.system.n,) or not np.all(np.isfinite(z)):
-            raise NonFiniteError(f"{self.system.name}: Φ⁻¹ needs a finite z of length {self.system.n}, "
-                                 f"got {z.tolist()}")
+        z = self._point(z, "z")
         return self._inverse(z, self._point(guess, "guess"), self.system.param_values(params), tol, maxiter)
 
     def _inverse(self, z, guess, pv, tol=1e-13, maxiter=50, admissible=None) -> np.ndarray:
@@ -802,6 +799,8 @@ def relative_degree(system: ControlAffineSystem, y, near: dict | None = None) ->
         When ``system`` is not a ControlAffineSystem.
     NotSympyError
         When y is not sympy.
+    ForeignSymbolError
+        When y contains a symbol that is neither a state nor a parameter.
     UndecidedError
         When no sampled point lies in the domain.
 
@@ -816,6 +815,7 @@ def relative_degree(system: ControlAffineSystem, y, near: dict | None = None) ->
     system = require_system(system, "relative_degree")
     x = system.x
     y = as_matrix([y], 1, 1, "the output", system.name)[0]
+    check_symbols(y, set(x) | set(system.params), "the output", system.name)
     chain = [sp.expand(y)]
     for r in range(1, system.n + 1):
         row = sp.Matrix([[lie_derivative(chain[-1], system.g_column(k), x) for k in range(system.m)]])

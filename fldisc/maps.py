@@ -657,7 +657,7 @@ def is_symmetric(R: DiscretizationMap, n: int | None = None) -> Verdict:
     (True, False)
     """
     _require_map(R, "is_symmetric")
-    n = as_count(n or R.dim or 2, "the dimension n", "is_symmetric")
+    n = as_count(R.dim or 2 if n is None else n, "the dimension n", "is_symmetric")
     x, v = _vec("x", n), _vec("dx", n)
     if isinstance(R, LiftedMap):
         x = sp.Matrix(R.linearization.system.x)

@@ -82,7 +82,7 @@ ROWS = [
     ("check_regular: nan", lambda: LIN.check_regular([NAN, 0, 0, 0, 0]), E.NonFiniteError, "not finite"),
     ("check_regular: singular", lambda: LIN.check_regular([0.5, 0.2, -1.0, 0.0, 3.0]), E.SingularPointError, "singular set"),
     ("inverse: no preimage", lambda: LIN.inverse([0, 0, 0, 1, 1], guess=EX.x0), E.ConvergenceError, "Φ⁻¹"),
-    ("inverse: nan", lambda: LIN.inverse([NAN, 0, 0, 1, 1], guess=EX.x0), E.NonFiniteError, "Φ⁻¹"),
+    ("inverse: nan", lambda: LIN.inverse([NAN, 0, 0, 1, 1], guess=EX.x0), E.NonFiniteError, "z = [nan"),
     ("controller: K shape", lambda: LIN.controller([[1, 2]]), E.DimensionError, "K (gain)"),
     ("controller: K nan", lambda: LIN.controller([[NAN] * 5] * 2), E.NonFiniteError, "non-finite"),
     ("pole_placement: count", lambda: LIN.pole_placement([-1, -2]), E.InvalidInputError, "pole_placement"),
@@ -150,3 +150,21 @@ def test_numeric_entry_points_never_return_nan(x, v, hv):
     _finite_or_error(lambda: MID.feedback(x, v, h=hv))
     _finite_or_error(lambda: fd.simulate(FWD, x, EX.controller, hv, 10 * hv, on_failure="return"))
     _finite_or_error(lambda: fd.simulate(MID, x, fd.LinearLaw(EX.controller.gain), hv, 5 * hv, on_failure="return"))
+
+
+MORE_ROWS = [
+    ("Distribution.contains: length", lambda: fd.Distribution([[1, 0, 0]], sp.symbols("a b c")).contains([1, 0]),
+     E.DimensionError, "Distribution.contains"),
+    ("inverse: z length", lambda: LIN.inverse([0.1], guess=EX.x0), E.DimensionError, "z has shape"),
+    ("relative_degree: foreign", lambda: fd.relative_degree(PEND, x1 + sp.Symbol("c")), E.ForeignSymbolError, "output"),
+    ("is_symmetric: 0", lambda: fd.is_symmetric(fd.midpoint_map(), 0), E.InvalidInputError, "dimension n"),
+    ("params: key type", lambda: LANDER.linearization.check_regular([1, 0], params={1: 2}), E.ParameterError,
+     "parameter keys"),
+]
+
+
+@pytest.mark.parametrize("call,exc,text", [r[1:] for r in MORE_ROWS], ids=[r[0] for r in MORE_ROWS])
+def test_more_bad_input_is_named(call, exc, text):
+    with pytest.raises(exc) as info:
+        call()
+    assert text in str(info.value), str(info.value)
