@@ -130,3 +130,18 @@ def test_systems_that_are_not_linearizable_have_no_lifted_scheme(name):
     with pytest.raises(E.InvalidInputError, match="not feedback linearizable"):
         ex.scheme("lifted forward")
     assert not fd.static_fl_test(ex.system)
+
+
+# --- the README's "Use fldisc on your own system" runs ---------------------------------------------
+
+def test_the_readme_snippet_runs(capsys):
+    pytest.importorskip("control", reason="python-control is not installed: pip install -e '.[test]'")
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## Use fldisc on your own system"):readme.index("## Layout")]
+    snippet = section.split("```python\n", 1)[1].split("```", 1)[0]
+    namespace = {}
+    exec(compile(snippet, "README.md", "exec"), namespace)
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("Verdict(holds") and out[1].startswith("Verdict(holds") and out[2].startswith("Verdict(holds")
+    assert float(out[3]) < 0.05 and namespace["traj"].ok and namespace["loop"].dt == 0.05
+    assert "08_your_own_system" in section and "07_gallery" in section
