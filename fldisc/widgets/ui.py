@@ -1,0 +1,43 @@
+"""The ipywidgets UI of an :class:`~fldisc.widgets.explorer.Explorer`: one control per entry of
+``Explorer.controls`` (log sliders for h and the gains, plain sliders for the initial state,
+toggle buttons for the scheme), each with an explicit step and ``continuous_update=False``, and
+a display that shows the figure or the message. Every control's callback is one call,
+``Explorer.refresh()``."""
+
+from __future__ import annotations
+
+
+def make_control(c):
+    """The ipywidget of one :class:`~fldisc.widgets.controls.Control`."""
+    import ipywidgets as W
+
+    style = {"description_width": "4.5em"}
+    lay = W.Layout(width="21em")
+    if c.kind == "scheme":
+        return W.ToggleButtons(options=list(c.options), value=c.default, description=c.label,
+                               style={"button_width": "9em"}, tooltip=c.help)
+    if c.log:
+        return W.FloatLogSlider(value=c.default, base=10, min=c.low, max=c.high, step=c.step, description=c.label,
+                                continuous_update=False, readout_format=".3g", style=style, layout=lay,
+                                tooltip=c.help)
+    return W.FloatSlider(value=c.default, min=c.low, max=c.high, step=c.step, description=c.label,
+                         continuous_update=False, readout_format=".3g", style=style, layout=lay, tooltip=c.help)
+
+
+def build_ui(explorer) -> dict:
+    """The widgets of ``explorer``: {"controls", "image", "message", "display", "box"}."""
+    import ipywidgets as W
+
+    controls = {key: make_control(c) for key, c in explorer.controls.items()}
+    for w in controls.values():
+        w.observe(lambda change: explorer.refresh(), names="value")
+    image = W.Image(format="png")
+    message = W.HTML()
+    display = W.Box(children=(image,))
+    left = W.VBox([controls["h"]] + [controls[k] for k in explorer.gain_keys])
+    right = W.VBox([controls[k] for k in explorer.state_keys])
+    box = W.VBox([controls["scheme"], W.HBox([left, right]), display])
+    return dict(controls=controls, image=image, message=message, display=display, box=box)
+
+
+__all__ = ["build_ui", "make_control"]
