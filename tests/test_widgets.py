@@ -221,6 +221,8 @@ def test_systems_that_are_not_feedback_linearizable_are_refused(name):
     with pytest.raises(InvalidInputError, match="is not feedback linearizable") as info:
         explorer(ex)
     assert ex.notes[:40] in str(info.value)
+    with pytest.raises(InvalidInputError, match="is not feedback linearizable"):
+        fd.widgets.static_explorer(ex)
     with pytest.raises(InvalidInputError, match="expected an fldisc.examples.Example"):
         explorer(ex.system)
 

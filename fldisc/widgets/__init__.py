@@ -13,6 +13,7 @@
 from .controls import MAX_STEPS, SCHEMES, Control, controls_for, gain_matrix
 from .explorer import WIDGET_ATOL, WIDGET_BOUND, WIDGET_RTOL, Explorer, View, explorer
 from .multiples import small_multiples
+from .static import StaticExplorer, static_explorer
 
-__all__ = ["Control", "Explorer", "MAX_STEPS", "SCHEMES", "View", "WIDGET_ATOL", "WIDGET_BOUND", "WIDGET_RTOL",
-           "controls_for", "explorer", "gain_matrix", "small_multiples"]
+__all__ = ["Control", "Explorer", "MAX_STEPS", "SCHEMES", "StaticExplorer", "View", "WIDGET_ATOL", "WIDGET_BOUND",
+           "WIDGET_RTOL", "controls_for", "explorer", "gain_matrix", "small_multiples", "static_explorer"]

@@ -1,0 +1,289 @@
+"""The kernel-free explorer of the rendered HTML: runs precomputed over a grid, replayed in the
+browser by a small self-contained script.
+
+:func:`static_explorer` runs an Example's closed loop (the gains of its own law) over a grid of
+step sizes (a log grid, snapped so that T is a multiple of each, reaching beyond the largest
+stable step), initial states (the example's, one near the singular set, variations) and the
+three schemes of :data:`fldisc.widgets.SCHEMES`, with the batch simulator; a run that fails is
+recorded with the explorer's sentence for it. The returned :class:`StaticExplorer` displays
+itself (``_repr_html_``) as one HTML fragment: the data as compact JSON, and a vanilla-JS + SVG
+renderer (``static_explorer.js``, inlined, with its styles) with a slider for h and buttons for
+the scheme and the initial state. It draws the states, the controls and the global error
+against the continuous closed loop, with axes and legends, or the sentence of a failed run. No
+library, no CDN, no file under ``_static/``: the fragment is the whole explorer.
+
+Compact JSON: each series (one state component, one control) is stored as integers with an
+exponent, ``[e, i0, i1, …]`` meaning i·10^e, with 4 significant digits of the series' largest
+value; the error is stored as round(1000·log10(e)) (null where it is 0); time is implicit
+(every ``s``-th step of the run, and the last). At most ``points`` + 1 points per run.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from ..simulation import LinearLaw, simulate
+from . import messages
+from .controls import SCHEMES, pretty_name
+from .explorer import WIDGET_BOUND, Explorer, require_linearizable
+from .points import initial_states, is_regular
+
+HERE = Path(__file__).parent
+
+#: tab10, the colours of :mod:`fldisc.plots`: states C0, C1, …; controls C5, C9, C6, C8; error 0.2.
+_TAB10 = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
+          "#17becf")
+_CONTROL = ("#8c564b", "#17becf", "#e377c2", "#bcbd22")
+
+
+@cache
+def asset(name: str) -> str:
+    """The text of one of the renderer's files (static_explorer.js, static_explorer.css)."""
+    return (HERE / name).read_text(encoding="utf-8")
+
+
+def default_steps(example, T: float, per_decade: int = 5, bound: float | None = None) -> list[float]:
+    """A log grid of step sizes from a tenth of ``example.h`` to 2.5 times the largest stable
+    step ``bound`` (capped at T/2), through ``example.h``, each snapped to T/round(T/h)."""
+    h0 = float(example.h)
+    top = T / 2 if bound is None or not math.isfinite(bound) or bound <= 0 else min(T / 2, 2.5 * bound)
+    top = max(top, 3 * h0)
+    j_lo, j_hi = -per_decade, math.ceil(per_decade * math.log10(top / h0) - 1e-9)
+    raw = [h0 * 10 ** (j / per_decade) for j in range(j_lo, j_hi + 1)]
+    return sorted({T / max(1, round(T / h)) for h in raw})
+
+
+def _series(values, digits: int) -> list:
+    """[e, i0, i1, …]: values ≈ i·10^e with ``digits`` significant digits of the largest."""
+    v = np.asarray(values, float)
+    big = float(np.max(np.abs(v))) if v.size else 0.0
+    e = 0 if big == 0 else math.floor(math.log10(big)) - (digits - 1)
+    return [e] + np.rint(v / 10.0 ** e).astype(np.int64).tolist()
+
+
+def _log_series(values) -> list:
+    """round(1000·log10(e)), None where e is 0."""
+    v = np.asarray(values, float)
+    with np.errstate(divide="ignore"):
+        q = np.rint(1000 * np.log10(v))
+    return [None if not np.isfinite(a) else int(a) for a in q]
+
+
+class StaticExplorer:
+    """Runs of an Example precomputed over (scheme, initial state, h), and their HTML explorer.
+
+    Built by :func:`static_explorer`. ``data`` is the JSON-ready dict the page embeds;
+    ``runs[s][i][j]`` is the run of scheme s from initial state i with step ``hs[j]``: a dict
+    with the trajectory (``t``, ``x``, ``u``, ``error``, full resolution) or ``message``.
+    ``html()`` (and ``_repr_html_``) give the fragment; ``size`` its length in bytes.
+    """
+
+    def __init__(self, example, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None, points: int = 200,
+                 digits: int = 4):
+        require_linearizable(example, "static_explorer")
+        self.example = example
+        self.explorer = E = Explorer(example, T, draw=False)
+        self.T = E.T
+        self.schemes = tuple(schemes)
+        for s in self.schemes:
+            if s not in SCHEMES:
+                raise InvalidInputError(f"static_explorer: unknown scheme {s!r}; choose from {SCHEMES}")
+        if not isinstance(points, int) or points < 10:
+            raise InvalidInputError(f"static_explorer: points must be an integer ≥ 10, got {points!r}")
+        self.points, self.digits = points, digits
+        self.K = E.gain(E.defaults)
+        self.bounds = {s: E.stability_bound(s, self.K) for s in self.schemes}
+        fl_bounds = [b for s, b in self.bounds.items() if s != "plain Euler" and math.isfinite(b) and b > 0]
+        self.hs = self._steps(hs, max(fl_bounds) if fl_bounds else None)
+        self.x0s = self._states(x0s)
+        self.runs = [[[None] * len(self.hs) for _ in self.x0s] for _ in self.schemes]
+        for si, scheme in enumerate(self.schemes):
+            for hi, h in enumerate(self.hs):
+                self._batch(si, scheme, hi, h)
+
+    # --- the grid -------------------------------------------------------------------------------
+    def _steps(self, hs, bound) -> list[float]:
+        if hs is None:
+            return default_steps(self.example, self.T, bound=bound)
+        out = []
+        for h in np.atleast_1d(np.asarray(hs, dtype=float)):
+            snapped = self.explorer.snap(float(h))
+            if not math.isfinite(snapped):
+                raise InvalidInputError(f"static_explorer: the step {h!r} is not a positive number")
+            out.append(snapped)
+        return sorted(set(out))
+
+    def _states(self, x0s) -> dict[str, np.ndarray]:
+        if x0s is None:
+            return initial_states(self.example)
+        if not hasattr(x0s, "items"):
+            x0s = {f"ξ(0) #{i + 1}": x for i, x in enumerate(x0s)}
+        n = self.example.extended.n
+        out = {}
+        for label, x in x0s.items():
+            arr = np.array(x, dtype=float)
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+                raise InvalidInputError(f"static_explorer: the initial state {label!r} must be {n} finite numbers, "
+                                        f"got {x!r}")
+            out[str(label)] = arr
+        if not out:
+            raise InvalidInputError("static_explorer: give at least one initial state")
+        return out
+
+    def _batch(self, si: int, scheme: str, hi: int, h: float):
+        E, ex = self.explorer, self.example
+        steps = round(self.T / h)
+        rows = []
+        for i, x0 in enumerate(self.x0s.values()):
+            if messages.positivity_violations(ex, x0) or not is_regular(ex, x0):
+                view = E.compute(h=h, scheme=scheme, **dict(zip(E.state_keys, x0.tolist())))
+                self.runs[si][i][hi] = {"message": view.message}
+            else:
+                rows.append(i)
+        if not rows:
+            return
+        X0 = np.array([list(self.x0s.values())[i] for i in rows])
+        law = LinearLaw(self.K, ex.linearization, E.params)
+        with np.errstate(all="ignore"):
+            traj = simulate(E.schemes[scheme], X0, law, h, self.T, bound_factor=WIDGET_BOUND, on_failure="return")
+        failed = {f.row: f for f in traj.failures}
+        for r, i in enumerate(rows):
+            if r in failed:
+                msg = messages.failure_message(ex, scheme, failed[r], h, steps, self.bounds[scheme], self.K,
+                                               E.gain_keys)
+                self.runs[si][i][hi] = {"message": msg}
+                continue
+            x, u = traj.x[r], traj.u[r]
+            ref = E._reference(tuple(X0[r].tolist()), self.K, traj.t)
+            err = None if ref is None else np.linalg.norm(x - ref, axis=1)
+            self.runs[si][i][hi] = {"t": traj.t, "x": x, "u": u, "error": err}
+
+    # --- the page -------------------------------------------------------------------------------
+    def _encode(self, run: dict) -> dict:
+        if "message" in run:
+            return {"msg": run["message"]}
+        K = len(run["t"]) - 1
+        s = max(1, math.ceil(K / self.points))
+        idx = np.arange(0, K + 1, s)
+        if idx[-1] != K:
+            idx = np.append(idx, K)
+        out = {"s": s, "x": [_series(run["x"][idx, i], self.digits) for i in range(run["x"].shape[1])],
+               "u": [_series(run["u"][idx[:-1], j], self.digits) for j in range(run["u"].shape[1])]}
+        if run["error"] is not None:
+            out["err"] = _log_series(run["error"][idx])
+            out["maxErr"] = float(f"{run['error'].max():.4g}")
+        return out
+
+    @property
+    def data(self) -> dict:
+        """The JSON-ready description of the explorer and its runs (see the module docstring)."""
+        ex, E = self.example, self.explorer
+        ext = ex.extended
+        gains = ", ".join(f"{k} = {v:.3g}" for k, v in zip(E.gain_keys, (E.defaults[k] for k in E.gain_keys)))
+        default_h = min(range(len(self.hs)), key=lambda j: abs(math.log(self.hs[j] / float(ex.h))))
+        return {
+            "version": 1,
+            "name": ex.name,
+            "T": self.T,
+            "law": f"v = Kz with the gains of the example's law ({gains})",
+            "states": [pretty_name(s) for s in ext.x],
+            "controls": [pretty_name(s) for s in ext.u],
+            "stateColors": [_TAB10[i % 10] for i in range(ext.n)],
+            "controlColors": [_CONTROL[j % len(_CONTROL)] for j in range(ext.m)],
+            "hs": [float(f"{h:.6g}") for h in self.hs],
+            "steps": [round(self.T / h) for h in self.hs],
+            "hDefault": default_h,
+            "schemes": list(self.schemes),
+            "bounds": [None if not math.isfinite(b) else float(f"{b:.4g}") for b in self.bounds.values()],
+            "x0s": [{"label": label, "text": messages.state_text(ex, x)} for label, x in self.x0s.items()],
+            "runs": [[[self._encode(run) for run in by_h] for by_h in by_x0] for by_x0 in self.runs],
+        }
+
+    def html(self) -> str:
+        """The self-contained HTML fragment: styles, data, renderer (no external file)."""
+        payload = json.dumps(self.data, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+        payload = payload.replace("</", "<\\/")  # never close the <script> early
+        uid = f"fldisc-sx-{abs(hash((self.example.name, len(payload), payload[:2000]))) % 10 ** 10}"
+        title = html.escape(f"Explorer of {self.example.name}: precomputed runs")
+        return (f'<div class="fldisc-sx" id="{uid}" role="group" aria-label="{title}">'
+                f"<style>{asset('static_explorer.css')}</style>"
+                f'<noscript><p class="fldisc-sx-message">This explorer needs JavaScript in the browser; the '
+                f"figures above show the same dependence on h.</p></noscript>"
+                f'<script type="application/json" class="fldisc-sx-data">{payload}</script>'
+                f"<script>{asset('static_explorer.js')}\nfldiscStaticExplorer(document.getElementById('{uid}'));"
+                f"</script></div>")
+
+    def _repr_html_(self) -> str:
+        return self.html()
+
+    def __repr__(self) -> str:
+        ok = sum("message" not in run for by_x0 in self.runs for by_h in by_x0 for run in by_h)
+        total = len(self.schemes) * len(self.x0s) * len(self.hs)
+        return (f"StaticExplorer({self.example.name!r}: {len(self.schemes)} schemes × {len(self.x0s)} initial "
+                f"states × {len(self.hs)} step sizes, {ok} of {total} runs drawn, {self.size / 1e6:.2f} MB)")
+
+    @property
+    def size(self) -> int:
+        """Bytes of the HTML fragment."""
+        return len(self.html().encode("utf-8"))
+
+
+def static_explorer(example=None, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None,
+                    points: int = 200) -> StaticExplorer:
+    """Precompute an Example's runs over a grid and return the kernel-free HTML explorer.
+
+    Parameters
+    ----------
+    example : Example, optional
+        A feedback-linearizable example (default: the paper's Example 1).
+    hs : sequence of float, optional
+        The step sizes (each snapped to T/round(T/h)); default :func:`default_steps`: five per
+        decade from a tenth of ``example.h`` to 2.5 times the largest stable step.
+    x0s : mapping label → state, or sequence of states, optional
+        The initial states of the extended system; default
+        :func:`fldisc.widgets.points.initial_states` (six, one near the singular set).
+    schemes : sequence of str
+        A subset of :data:`fldisc.widgets.SCHEMES`.
+    T : float, optional
+        The horizon (default ``example.T``).
+    points : int
+        The most points drawn per run (longer runs are subsampled in time).
+
+    Returns
+    -------
+    StaticExplorer
+        Display it (``_repr_html_``) to get the explorer.
+
+    Raises
+    ------
+    InvalidInputError
+        A system that is not feedback linearizable, an unknown scheme, a step that is not a
+        positive number, an initial state of the wrong length.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> S = fd.widgets.static_explorer(fd.examples.paper_example(), hs=(0.01, 0.1, 0.5))
+    >>> S  # doctest: +ELLIPSIS
+    StaticExplorer('paper Example 1': 3 schemes × 6 initial states × 3 step sizes, 35 of 54 runs drawn, ...)
+    >>> S.runs[0][0][2]["message"][:36]
+    'The lifted forward loop diverged at '
+    >>> html = S.html()
+    >>> "<script>" in html and "<script src" not in html and "<link" not in html
+    True
+    """
+    if example is None:
+        from ..examples import paper_example
+
+        example = paper_example()
+    return StaticExplorer(example, hs, x0s, schemes, T, points)
+
+
+__all__ = ["StaticExplorer", "default_steps", "static_explorer"]
