@@ -33,7 +33,11 @@ def payload(html: str) -> dict:
 
 
 def decode(series):
-    return np.array(series[1:], float) * 10.0 ** series[0]
+    return np.cumsum(np.array(series[1:], np.int64)) * 10.0 ** series[0]
+
+
+def decode_log(series):
+    return np.concatenate([[np.nan], 10 ** (np.cumsum(np.array(series, np.int64)) / 1000)])
 
 
 def test_the_grid_of_the_papers_explorer(paper_sx):
@@ -42,7 +46,7 @@ def test_the_grid_of_the_papers_explorer(paper_sx):
     hs = np.array(S.hs)
     assert len(hs) >= 12 and hs[0] == 1e-3 and 0.01 in S.hs
     ratios = hs[1:] / hs[:-1]
-    assert np.all(ratios > 1.3) and np.all(ratios < 2.0)  # a log grid (snapped to divide T)
+    assert np.all(ratios > 1.5) and np.all(ratios < 2.0)  # a log grid (snapped to divide T)
     assert all(abs(10 / h - round(10 / h)) < 1e-9 for h in hs)
     assert sum(h > max(S.bounds["lifted forward"], S.bounds["lifted midpoint"]) for h in hs) >= 2
     assert len(S.x0s) >= 6
@@ -100,17 +104,19 @@ def test_the_json_decodes_to_the_runs(paper_sx):
                     assert enc == {"msg": run["message"]}
                     continue
                 K = len(run["t"]) - 1
-                s = enc["s"]
-                idx = np.append(np.arange(0, K + 1, s), [] if K % s == 0 else [K]).astype(int)
-                assert len(idx) <= S.points + 2
+                idx = np.cumsum(enc["k"])
+                assert idx[0] == 0 and idx[-1] == K and np.all(np.diff(idx) > 0) and len(idx) <= S.points + 1
+                if K <= S.points:
+                    assert len(idx) == K + 1  # a short run keeps every step
                 for k, series in enumerate(enc["x"]):
                     ref = run["x"][idx, k]
                     assert np.max(np.abs(decode(series) - ref)) <= 0.51e-3 * np.max(np.abs(ref)) + 1e-300
                 for k, series in enumerate(enc["u"]):
                     ref = run["u"][idx[:-1], k]
                     assert np.max(np.abs(decode(series) - ref)) <= 0.51e-3 * np.max(np.abs(ref)) + 1e-300
-                err = np.array([np.nan if v is None else 10 ** (v / 1000) for v in enc["err"]])
+                err = decode_log(enc["err"])
                 ref = run["error"][idx]
+                assert len(err) == len(idx)
                 assert np.isnan(err[0]) and ref[0] == 0
                 np.testing.assert_allclose(err[1:], ref[1:], rtol=1.2e-3)
                 assert enc["maxErr"] == pytest.approx(run["error"].max(), rel=1e-3)
@@ -133,7 +139,7 @@ def test_the_fragment_is_self_contained_and_small(paper_sx):
 def test_default_steps_reach_beyond_the_bound():
     ex = fd.examples.paper_example()
     hs = default_steps(ex, 10.0, bound=0.2219)
-    assert hs[0] == 1e-3 and hs[-1] == 0.625 and len(hs) == 15
+    assert hs[0] == 1e-3 and hs[-1] == 1.0 and len(hs) == 13 and sum(h > 0.2219 for h in hs) == 3
     assert default_steps(ex, 10.0, bound=math.inf)[-1] == 5.0  # capped at T/2
 
 

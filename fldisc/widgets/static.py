@@ -12,10 +12,13 @@ the scheme and the initial state. It draws the states, the controls and the glob
 against the continuous closed loop, with axes and legends, or the sentence of a failed run. No
 library, no CDN, no file under ``_static/``: the fragment is the whole explorer.
 
-Compact JSON: each series (one state component, one control) is stored as integers with an
-exponent, ``[e, i0, i1, …]`` meaning i·10^e, with 4 significant digits of the series' largest
-value; the error is stored as round(1000·log10(e)) (null where it is 0); time is implicit
-(every ``s``-th step of the run, and the last). At most ``points`` + 1 points per run.
+Compact JSON: each series (one state component, one control) is quantized to integers i_k with
+an exponent e, value ≈ i_k·10^e with 4 significant digits of the series' largest value, and
+stored as ``[e, i_0, i_1 − i_0, i_2 − i_1, …]`` (differences are short numbers for a smooth
+curve); the error, 0 at t = 0 by construction, is quantized as q_k = round(1000·log10(e_k)) for
+k ≥ 1 and stored as ``[q_1, q_2 − q_1, …]``. A run keeps at most ``points`` + 1 of its steps,
+chosen by :func:`kept_points` (where the curves bend), stored as differences of their step
+indices ``k``; time is t = k·h.
 """
 
 from __future__ import annotations
@@ -49,31 +52,82 @@ def asset(name: str) -> str:
     return (HERE / name).read_text(encoding="utf-8")
 
 
-def default_steps(example, T: float, per_decade: int = 5, bound: float | None = None) -> list[float]:
-    """A log grid of step sizes from a tenth of ``example.h`` to 2.5 times the largest stable
+def default_steps(example, T: float, per_decade: int = 4, bound: float | None = None) -> list[float]:
+    """A log grid of step sizes from a tenth of ``example.h`` to 4 times the largest stable
     step ``bound`` (capped at T/2), through ``example.h``, each snapped to T/round(T/h)."""
     h0 = float(example.h)
-    top = T / 2 if bound is None or not math.isfinite(bound) or bound <= 0 else min(T / 2, 2.5 * bound)
+    top = T / 2 if bound is None or not math.isfinite(bound) or bound <= 0 else min(T / 2, 4 * bound)
     top = max(top, 3 * h0)
     j_lo, j_hi = -per_decade, math.ceil(per_decade * math.log10(top / h0) - 1e-9)
     raw = [h0 * 10 ** (j / per_decade) for j in range(j_lo, j_hi + 1)]
     return sorted({T / max(1, round(T / h)) for h in raw})
 
 
+#: An error below this (after the first point, where it is 0) is stored as this.
+ERROR_FLOOR = 1e-17
+
+
+def kept_points(columns: np.ndarray, points: int, tol: float = 2.5e-3) -> np.ndarray:
+    """The indices 0 = k_0 < k_1 < … < L − 1 of the rows of ``columns`` (L × c, one curve per
+    column over a uniform grid) to keep for a plot: all of them when L ≤ points + 1; else, top
+    down, the row farthest from the piecewise-linear interpolation of the rows kept so far (each
+    column scaled to its range), until every curve is within ``tol`` of its range or points + 1
+    rows are kept. A transient gets its points, a flat tail few.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0, 10, 1001)
+    >>> k = kept_points(np.exp(-3 * t)[:, None], 150)
+    >>> len(k) <= 151, int(k[0]), int(k[-1]), bool(np.mean(k < 200) > 0.5)
+    (True, 0, 1000, True)
+    """
+    import heapq
+
+    Y = np.asarray(columns, float)
+    L = len(Y)
+    if L <= points + 1:
+        return np.arange(L)
+    lo, span = Y.min(axis=0), np.ptp(Y, axis=0)
+    Y = (Y - lo) / np.where(span > 0, span, 1.0)
+    heap: list = []
+
+    def split(a: int, b: int):
+        if b - a < 2:
+            return
+        frac = (np.arange(a + 1, b) - a)[:, None] / (b - a)
+        dev = np.max(np.abs(Y[a + 1:b] - (Y[a] + frac * (Y[b] - Y[a]))), axis=1)
+        j = int(np.argmax(dev))
+        heapq.heappush(heap, (-float(dev[j]), a, b, a + 1 + j))
+
+    keep = {0, L - 1}
+    split(0, L - 1)
+    while heap and len(keep) < points + 1:
+        d, a, b, k = heapq.heappop(heap)
+        if -d <= tol:
+            break
+        keep.add(k)
+        split(a, k)
+        split(k, b)
+    return np.array(sorted(keep))
+
+
+def _deltas(ints: np.ndarray) -> list:
+    return [] if not ints.size else [int(ints[0])] + np.diff(ints).tolist()
+
+
 def _series(values, digits: int) -> list:
-    """[e, i0, i1, …]: values ≈ i·10^e with ``digits`` significant digits of the largest."""
+    """[e, i_0, i_1 − i_0, …]: values ≈ i_k·10^e with ``digits`` significant digits of the largest."""
     v = np.asarray(values, float)
     big = float(np.max(np.abs(v))) if v.size else 0.0
     e = 0 if big == 0 else math.floor(math.log10(big)) - (digits - 1)
-    return [e] + np.rint(v / 10.0 ** e).astype(np.int64).tolist()
+    return [e] + _deltas(np.rint(v / 10.0 ** e).astype(np.int64))
 
 
 def _log_series(values) -> list:
-    """round(1000·log10(e)), None where e is 0."""
-    v = np.asarray(values, float)
-    with np.errstate(divide="ignore"):
-        q = np.rint(1000 * np.log10(v))
-    return [None if not np.isfinite(a) else int(a) for a in q]
+    """[q_1, q_2 − q_1, …], q_k = round(1000·log10(e_k)) for the errors after the first."""
+    v = np.maximum(np.asarray(values, float)[1:], ERROR_FLOOR)
+    return _deltas(np.rint(1000 * np.log10(v)).astype(np.int64))
 
 
 class StaticExplorer:
@@ -85,7 +139,7 @@ class StaticExplorer:
     ``html()`` (and ``_repr_html_``) give the fragment; ``size`` its length in bytes.
     """
 
-    def __init__(self, example, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None, points: int = 200,
+    def __init__(self, example, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None, points: int = 150,
                  digits: int = 4):
         require_linearizable(example, "static_explorer")
         self.example = example
@@ -169,13 +223,15 @@ class StaticExplorer:
     def _encode(self, run: dict) -> dict:
         if "message" in run:
             return {"msg": run["message"]}
-        K = len(run["t"]) - 1
-        s = max(1, math.ceil(K / self.points))
-        idx = np.arange(0, K + 1, s)
-        if idx[-1] != K:
-            idx = np.append(idx, K)
-        out = {"s": s, "x": [_series(run["x"][idx, i], self.digits) for i in range(run["x"].shape[1])],
-               "u": [_series(run["u"][idx[:-1], j], self.digits) for j in range(run["u"].shape[1])]}
+        x, u, err = run["x"], run["u"], run["error"]
+        cols = [x, np.vstack([u, u[-1:]])]  # u_k holds on [t_k, t_{k+1}); the last one until T
+        if err is not None:
+            logs = np.log10(np.maximum(err, ERROR_FLOOR))
+            logs[0] = logs[1] if len(logs) > 1 else 0.0  # the error is 0 at t = 0
+            cols.append(logs[:, None])
+        idx = kept_points(np.hstack(cols), self.points)
+        out = {"k": _deltas(idx), "x": [_series(x[idx, i], self.digits) for i in range(x.shape[1])],
+               "u": [_series(u[idx[:-1], j], self.digits) for j in range(u.shape[1])]}
         if run["error"] is not None:
             out["err"] = _log_series(run["error"][idx])
             out["maxErr"] = float(f"{run['error'].max():.4g}")
@@ -236,7 +292,7 @@ class StaticExplorer:
 
 
 def static_explorer(example=None, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None,
-                    points: int = 200) -> StaticExplorer:
+                    points: int = 150) -> StaticExplorer:
     """Precompute an Example's runs over a grid and return the kernel-free HTML explorer.
 
     Parameters
@@ -244,8 +300,8 @@ def static_explorer(example=None, hs=None, x0s=None, schemes=SCHEMES, T: float |
     example : Example, optional
         A feedback-linearizable example (default: the paper's Example 1).
     hs : sequence of float, optional
-        The step sizes (each snapped to T/round(T/h)); default :func:`default_steps`: five per
-        decade from a tenth of ``example.h`` to 2.5 times the largest stable step.
+        The step sizes (each snapped to T/round(T/h)); default :func:`default_steps`: four per
+        decade from a tenth of ``example.h`` to 4 times the largest stable step.
     x0s : mapping label → state, or sequence of states, optional
         The initial states of the extended system; default
         :func:`fldisc.widgets.points.initial_states` (six, one near the singular set).
@@ -286,4 +342,4 @@ def static_explorer(example=None, hs=None, x0s=None, schemes=SCHEMES, T: float |
     return StaticExplorer(example, hs, x0s, schemes, T, points)
 
 
-__all__ = ["StaticExplorer", "default_steps", "static_explorer"]
+__all__ = ["StaticExplorer", "default_steps", "kept_points", "static_explorer"]

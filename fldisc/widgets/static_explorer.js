@@ -35,9 +35,17 @@ var fldiscStaticExplorer = (function () {
     return String(Number(v.toPrecision(digits || 3)));
   }
 
+  // [e, i0, i1 − i0, …] → the values i_k·10^e (see fldisc/widgets/static.py).
   function decode(series) {
-    var f = Math.pow(10, series[0]), out = new Array(series.length - 1);
-    for (var i = 1; i < series.length; i++) out[i - 1] = series[i] * f;
+    var f = Math.pow(10, series[0]), out = new Array(series.length - 1), acc = 0;
+    for (var i = 1; i < series.length; i++) { acc += series[i]; out[i - 1] = acc * f; }
+    return out;
+  }
+
+  // [q1, q2 − q1, …] → log10 of the error at every kept point (none at t = 0, where it is 0).
+  function decodeLog(series) {
+    var out = [null], acc = 0;
+    for (var i = 0; i < series.length; i++) { acc += series[i]; out.push(acc / 1000); }
     return out;
   }
 
@@ -67,8 +75,8 @@ var fldiscStaticExplorer = (function () {
 
   // One panel: a header (title and legend, HTML, wraps) and an SVG plot of the given lines.
   function panel(box, spec, width) {
-    var wrap = el("figure", {"class": "fldisc-sx-panel", "data-panel": spec.key}, box);
-    var head = el("figcaption", {"class": "fldisc-sx-head"}, wrap);
+    var wrap = el("div", {"class": "fldisc-sx-panel", "data-panel": spec.key}, box);
+    var head = el("div", {"class": "fldisc-sx-head"}, wrap);
     el("strong", {}, head, spec.title);
     spec.lines.forEach(function (line) {
       if (!line.label) return;
@@ -185,22 +193,22 @@ var fldiscStaticExplorer = (function () {
       message.style.display = "none";
       panels.style.display = "";
       var width = Math.max(280, Math.floor(panels.clientWidth || root.clientWidth || 600));
-      var L = run.x[0].length - 1, t = new Array(L + 1);
-      for (var i = 0; i <= L; i++) t[i] = Math.min(i * run.s, K) * h;
-      var tu = t.slice(0, L + 1);
+      var t = [], k = 0;  // the kept steps, as differences of their indices
+      run.k.forEach(function (d) { k += d; t.push(k * h); });
+      var every = t.length === K + 1, tu = t;  // every step kept: the controls are drawn as steps
       var states = run.x.map(function (ser, i) {
         return {t: t, y: decode(ser), color: data.stateColors[i], label: data.states[i]};
       });
       var ctrl = run.u.map(function (ser, j) {
         var y = decode(ser);
         y.push(y[y.length - 1]);  // held until T
-        return {t: tu, y: y, color: data.controlColors[j], label: data.controls[j], steps: run.s === 1};
+        return {t: tu, y: y, color: data.controlColors[j], label: data.controls[j], steps: every};
       });
       panel(panels, {key: "states", title: "states", ylabel: "state", lines: states, T: data.T}, width);
-      panel(panels, {key: "controls", title: "controls" + (run.s === 1 ? " (held over each step)" : ""),
+      panel(panels, {key: "controls", title: "controls" + (every ? " (held over each step)" : ""),
                      ylabel: "control", lines: ctrl, T: data.T}, width);
       if (run.err) {
-        var err = run.err.map(function (v) { return v === null ? null : v / 1000; });
+        var err = decodeLog(run.err);
         panel(panels, {key: "error", title: "global error against the continuous closed loop (log scale)",
                        ylabel: "error", log: true, T: data.T,
                        lines: [{t: t, y: err, color: "#333333", label: "‖ξ(t_k) − ξ_k‖₂"}]}, width);
