@@ -312,3 +312,140 @@ def test_index_redirects_to_the_first_page(browser, server):
     page.goto(f"{server}/index.html")
     page.wait_for_url(f"{server}/{PAGES[0]}.html")
     context.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# The kernel-free explorer (fldisc.widgets.static_explorer) of chapter 6
+# ---------------------------------------------------------------------------------------------
+
+EXPLORER_PAGE = "book/06_simulation"
+EXPLORER_JS = (Path(__file__).parent / "explorer_checks.js").read_text(encoding="utf-8")
+PAGE_WEIGHT_LIMIT = 5_000_000        # bytes: the page's HTML and everything it loads
+
+
+def _explorer_state(page, root) -> dict:
+    return page.evaluate("""(root) => ({
+        paths: [...root.querySelectorAll('.fldisc-sx-panels svg path')].map((p) => p.getAttribute('d')),
+        h: root.querySelector('.fldisc-sx-hvalue').textContent,
+        x0: root.querySelector('.fldisc-sx-x0').textContent,
+        status: root.querySelector('.fldisc-sx-status').textContent,
+        message: getComputedStyle(root.querySelector('div.fldisc-sx-message')).display === 'none'
+                 ? null : root.querySelector('div.fldisc-sx-message').textContent})""", root.element_handle())
+
+
+def test_the_kernel_free_explorer_responds_to_every_control(browser, server, html_dir, screenshots):
+    """Chapter 6's HTML explorer, as a reader uses it: each control (the h slider by keyboard, a
+    scheme button, an initial-state button) changes the drawing — the SVG path data and the h
+    shown — and a run above the stability bound shows its sentence instead; every stored run,
+    driven through the controls, is drawn with finite paths, axes and legends inside the box, or
+    shows its sentence. The page (HTML and every file it loads) weighs at most 5 MB, and the
+    console stays clean."""
+    context = browser.new_context(viewport={"width": WIDTHS[0], "height": 900}, service_workers="block")
+    page = context.new_page()
+    loaded, problems = [], []
+    page.route("**/*", lambda r: r.continue_() if r.request.url.startswith(server + "/") else
+               (problems.append(f"request to another host: {r.request.url}"), r.abort()))
+    page.on("requestfinished", lambda r: loaded.append(r.url))
+    page.on("console", lambda m: m.type in ("error", "warning") and not _noise(m.text)
+            and problems.append(f"console {m.type}: {m.text}"))
+    page.on("pageerror", lambda e: not _noise(str(e)) and problems.append(f"page error: {e}"))
+    try:
+        page.goto(f"{server}/{EXPLORER_PAGE}.html", wait_until="load")
+        page.wait_for_load_state("networkidle")
+        page.evaluate("() => window.MathJax && MathJax.startup && MathJax.startup.promise")
+        roots = page.locator(".fldisc-sx")
+        assert roots.count() == 1, "chapter 6 must show exactly one kernel-free explorer"
+        root = roots.first
+        root.scroll_into_view_if_needed()
+        first = _explorer_state(page, root)
+        assert first["message"] is None and len(first["paths"]) == 5 + 2 + 1, first
+        assert first["h"] == "h = 0.01 (1000 steps)" and "lifted forward" in first["status"]
+
+        # the slider, by keyboard as a reader moves it: one step down, then back
+        slider = root.locator('input[type="range"]')
+        slider.focus()
+        page.keyboard.press("ArrowLeft")
+        moved = _explorer_state(page, root)
+        assert moved["h"] == "h = 0.005624 (1778 steps)", moved["h"]
+        assert all(a != b for a, b in zip(first["paths"], moved["paths"])), "moving h must redraw every line"
+        page.keyboard.press("ArrowRight")
+        assert _explorer_state(page, root)["paths"] == first["paths"]
+
+        # the scheme buttons
+        root.get_by_role("button", name="lifted midpoint").click()
+        midpoint = _explorer_state(page, root)
+        assert midpoint["paths"] != first["paths"] and midpoint["h"] == first["h"]
+        assert "lifted midpoint" in midpoint["status"] and "h* = 0.2" in midpoint["status"]
+        assert root.get_by_role("button", name="lifted midpoint").get_attribute("aria-pressed") == "true"
+
+        # the initial-state buttons
+        root.get_by_role("button", name="plant state × 2").click()
+        other = _explorer_state(page, root)
+        assert other["paths"] != midpoint["paths"] and other["x0"] != midpoint["x0"]
+        assert "x₁ = 1" in other["x0"]
+
+        # above the stability bound: the stored sentence instead of a drawing
+        slider.focus()
+        page.keyboard.press("End")
+        big = _explorer_state(page, root)
+        assert big["h"] == "h = 1 (10 steps)" and big["paths"] == []
+        assert big["message"] and ("diverged" in big["message"] or "left the domain" in big["message"])
+        assert "above the largest stable step h* = 0.2" in big["message"]
+        page.keyboard.press("Home")
+        assert _explorer_state(page, root)["h"] == "h = 0.001 (10000 steps)"
+
+        # every stored run, through the controls
+        report = page.evaluate(EXPLORER_JS, root.element_handle())
+        views = report["views"]
+        assert len(report["hs"]) >= 12 and len(report["schemes"]) == 3 and len(report["x0s"]) >= 6
+        assert len(views) == len(report["hs"]) * 3 * len(report["x0s"])
+        assert any(x.startswith("near the singular set") for x in report["x0s"])
+        drawn = 0
+        for v in views:
+            where = f"{report['schemes'][v['scheme']]}, {report['x0s'][v['x0']]}, h = {report['hs'][v['h']]}"
+            assert v["pressed"] == [v["scheme"], v["x0"]], where
+            assert v["hText"].startswith(f"h = ") and f"({report['steps'][v['h']]} steps)" in v["hText"], where
+            if v["stored"]:
+                assert v["message"] == v["stored"] and not v["paths"], where
+                continue
+            drawn += 1
+            assert v["message"] is None and v["panels"] == 3 and v["axisLabels"] == 3, where
+            assert len(v["paths"]) == report["nStates"] + report["nControls"] + 1, where
+            assert all(d and d.startswith("M") and "NaN" not in d and "Infinity" not in d for d in v["paths"]), where
+            assert v["legends"][:report["nStates"]] == report["states"] and v["wide"] == 0, where
+        assert drawn > len(views) // 2
+        # failures above the bound, drawings at the paper's step
+        j_paper = report["hs"].index(0.01)
+        assert all(not v["stored"] for v in views if v["h"] == j_paper)
+        assert all(v["stored"] for v in views if v["h"] == len(report["hs"]) - 1)
+
+        # nothing sticks out of the explorer's box at either width; screenshots to look at
+        for width in WIDTHS:
+            page.set_viewport_size({"width": width, "height": 900})
+            page.wait_for_timeout(200)
+            root.get_by_role("button", name="the example's ξ(0)").click()
+            fit = page.evaluate("""(root) => {
+                const r = root.getBoundingClientRect(), col = document.querySelector('article.bd-article');
+                const c = col.getBoundingClientRect();
+                const out = [...root.querySelectorAll('*')].filter((e) => {
+                    const b = e.getBoundingClientRect();
+                    return b.width > 0 && (b.right > r.right + 1 || b.left < r.left - 1);
+                }).map((e) => e.tagName + '.' + e.getAttribute('class'));
+                return {out, inColumn: r.left >= c.left - 1 && r.right <= c.right + 1,
+                        svgWidth: root.querySelector('svg').getBoundingClientRect().width, width: r.width};
+            }""", root.element_handle())
+            assert fit["inColumn"] and not fit["out"], (width, fit)
+            assert fit["svgWidth"] <= fit["width"], (width, fit)
+            root.screenshot(path=str(screenshots / f"explorer_{width}.png"))
+    finally:
+        context.close()
+
+    weight = 0
+    for url in set(loaded):
+        path = html_dir / unquote(urlparse(url).path).lstrip("/")
+        assert path.is_file(), f"loaded {url}, which is not a file of the built book"
+        weight += path.stat().st_size
+    assert 0 < weight <= PAGE_WEIGHT_LIMIT, f"chapter 6 weighs {weight / 1e6:.2f} MB (limit 5 MB)"
+    print(f"{EXPLORER_PAGE}: {len(views)} stored runs, {drawn} drawn; page weight {weight / 1e6:.2f} MB "
+          f"in {len(set(loaded))} files")
+    assert not problems, "\n".join(problems)
