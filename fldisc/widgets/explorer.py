@@ -29,7 +29,7 @@ from .. import plots
 from ..errors import DivergenceError, DomainError, FldiscError, InvalidInputError, SingularPointError
 from ..simulation import LinearLaw, largest_stable_step, simulate
 from . import messages
-from .controls import (MAX_STEPS, SCHEME_KINDS, SCHEMES, controls_for, forward_bound, gain_matrix, pretty_name,
+from .controls import (MAX_STEPS, SCHEME_KINDS, SCHEMES, controls_for, forward_bound, gain_matrix,
                        step_symbol)
 
 #: Tolerances of the explorer's reference (the continuous loop): far below the errors it shows.
@@ -215,9 +215,9 @@ class Explorer:
         try:
             with np.errstate(all="ignore"):
                 traj = simulate(self.schemes[scheme], x0, law, h, self.T, bound_factor=WIDGET_BOUND)
-        except SingularPointError as exc:
+        except SingularPointError:
             return View(v, h, message=messages.singular_message(self.example, x0, self.pv))
-        except DomainError as exc:
+        except DomainError:
             return View(v, h, message=messages.domain_message(self.example, x0))
         except DivergenceError as exc:
             f = exc.failure
@@ -252,8 +252,7 @@ class Explorer:
         if view.ok and self.draw:
             if self._fig is None:
                 ext = self.example.extended
-                self._fig = plots.explorer_figure([pretty_name(s) for s in ext.x],
-                                                  [pretty_name(s) for s in ext.u])
+                self._fig = plots.explorer_figure(plots.symbol_labels(ext.x), plots.symbol_labels(ext.u))
             err = None if view.error is None else (view.traj.t, view.error)
             view.figure = plots.draw_explorer(self._fig, view.traj, err, self.title(view))
         self.current = view
