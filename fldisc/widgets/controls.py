@@ -44,13 +44,39 @@ MAX_STEPS = 20_000
 
 @dataclass(frozen=True)
 class Control:
-    """One thing the reader can vary.
+    """One thing the reader can vary (one slider or one set of buttons).
 
-    ``key``: the keyword of ``Explorer.update(**values)``; ``label``: what the reader sees;
-    ``kind``: "step", "scheme", "gain" or "state"; ``default``; ``low``, ``high``, ``step``: the
-    slider's range and increment (for ``log`` controls, exponents of 10); ``index``: the state
-    component or the chain; ``options``: the choices of the scheme control; ``help``: one
-    sentence on what it does.
+    Parameters
+    ----------
+    key, label, kind, default, low, high, step, log, index, options, help
+        See Attributes.
+
+    Attributes
+    ----------
+    key : str
+        The keyword of ``Explorer.update(**values)``.
+    label : str
+        What the reader sees (Unicode: x₁, θ̇).
+    kind : {"step", "scheme", "gain", "state"}
+    default : float or str
+        The example's value.
+    low, high, step : float or None
+        The slider's range and increment; for a ``log`` control, exponents of 10.
+    log : bool
+        A log-scale slider (h and the gains).
+    index : int or None
+        The state component or the chain.
+    options : tuple
+        The choices of the scheme control.
+    help : str
+        One sentence on what it does.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> c = controls_for(fd.examples.paper_example())["x3"]
+    >>> c.label, c.default, c.low, c.high, c.step
+    ('x₃', 0.1, -0.9, 1.1, 0.05)
     """
 
     key: str
@@ -66,7 +92,21 @@ class Control:
     help: str = ""
 
     def grid(self) -> np.ndarray:
-        """The values the slider can take."""
+        """The values the slider can take.
+
+        Returns
+        -------
+        numpy.ndarray
+            low, low + step, …, high (as powers of 10 for a log control).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> h = controls_for(fd.examples.paper_example())["h"]
+        >>> g = h.grid()
+        >>> len(g), float(g[0]), bool(abs(g[20] - 0.01) < 1e-15)
+        (54, 0.001, True)
+        """
         count = int(round((self.high - self.low) / self.step)) + 1
         values = self.low + self.step * np.arange(count)
         return 10.0 ** values if self.log else values
@@ -76,13 +116,37 @@ _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
 
 def pretty_name(symbol) -> str:
-    """A one-line Unicode name of a symbol: x1 → x₁, thetadot → θ̇, omega_c → ω_c."""
+    """A one-line Unicode name of a symbol, for labels and sentences.
+
+    Parameters
+    ----------
+    symbol : sympy.Symbol or str
+
+    Returns
+    -------
+    str
+        sympy's Unicode rendering when it fits one line, else the plain name.
+
+    Examples
+    --------
+    >>> [pretty_name(n) for n in ("x1", "thetadot", "omega_c", "zeta2")]
+    ['x₁', 'θ̇', 'ω_c', 'ζ₂']
+    """
     text = sp.pretty(sp.Symbol(str(symbol)), use_unicode=True)
     return text if "\n" not in text else str(symbol)
 
 
 def pretty_expr(expr) -> str:
     """A one-line Unicode rendering of a sympy expression: −w·x₄ + x₃ + 1, x₁ − x₂².
+
+    Parameters
+    ----------
+    expr : sympy expression (or anything sympify accepts)
+
+    Returns
+    -------
+    str
+        sympy's one-line form with Unicode names, superscript powers, · and −.
 
     Examples
     --------
@@ -103,7 +167,7 @@ def pretty_expr(expr) -> str:
     return text
 
 
-def step_symbol(system) -> sp.Symbol:
+def _step_symbol(system) -> sp.Symbol:
     """A positive symbol for the symbolic step that is not one of ``system``'s symbols."""
     taken = {str(s) for s in (*system.x, *system.u, *system.params)}
     for name in ("h", "h_", "h_step", "dt"):
@@ -128,7 +192,7 @@ def _nice_up(x: float) -> float:
     return 10.0 ** (e + 1)  # pragma: no cover
 
 
-def chains(lin) -> list[tuple[int, int]]:
+def _chains(lin) -> list[tuple[int, int]]:
     """(start, length) of each chain of the linearization, in the order of Φ."""
     out, start = [], 0
     for r in lin.relative_degrees:
@@ -137,14 +201,14 @@ def chains(lin) -> list[tuple[int, int]]:
     return out
 
 
-def base_gain(example) -> tuple[np.ndarray, np.ndarray]:
+def _base_gain(example) -> tuple[np.ndarray, np.ndarray]:
     """(K0, k0): the example's gain with each row normalised so that the coefficient of its
     chain's first coordinate is −1, and the example's value k0_j of that coefficient's magnitude.
     A row that is zero on that coordinate is taken as it is, with k0_j = 1."""
     lin = example.linearization
     K = np.array(example.controller.gain, dtype=float)
     base, k0 = K.copy(), np.ones(len(K))
-    for j, (start, _) in enumerate(chains(lin)):
+    for j, (start, _) in enumerate(_chains(lin)):
         lead = -K[j, start]
         if lead > 0:
             base[j] = K[j] / lead
@@ -153,7 +217,25 @@ def base_gain(example) -> tuple[np.ndarray, np.ndarray]:
 
 
 def gain_matrix(example, gains) -> np.ndarray:
-    """The gain K of v = Kz for the chain gains ``gains`` = (k1, k2, …) (see the module docstring).
+    """The gain K of v = Kz for the chain gains (k1, k2, …) (see the module docstring).
+
+    Parameters
+    ----------
+    example : Example
+        A feedback-linearizable example (its law gives the rows that the gains scale).
+    gains : sequence of float
+        One gain per chain of the linearization.
+
+    Returns
+    -------
+    numpy.ndarray
+        K, m × n: row j of the example's gain scaled so that the coefficient of the chain's
+        first coordinate is −k_j.
+
+    Raises
+    ------
+    InvalidInputError
+        When the number of gains is not the number of chains.
 
     Examples
     --------
@@ -161,7 +243,7 @@ def gain_matrix(example, gains) -> np.ndarray:
     >>> gain_matrix(fd.examples.paper_example(), (10, 5)).tolist()
     [[-10.0, -10.0, -10.0, 0.0, 0.0], [0.0, 0.0, 0.0, -5.0, -5.0]]
     """
-    base, _ = base_gain(example)
+    base, _ = _base_gain(example)
     gains = np.asarray(gains, dtype=float).ravel()
     if gains.shape != (len(base),):
         raise InvalidInputError(f"gain_matrix: {example.name} has {len(base)} chains, got {len(gains)} gains")
@@ -169,9 +251,28 @@ def gain_matrix(example, gains) -> np.ndarray:
 
 
 def forward_bound(example, K) -> float:
-    """h* of the lifted forward loop z_{k+1} = (I + h(A + BK))z_k in closed form:
-    min over the eigenvalues λ of A + BK of 2|Re λ|/|λ|² (0 when some Re λ ≥ 0, inf when A + BK
-    is nilpotent)."""
+    """The largest stable step h* of the lifted forward loop z_{k+1} = (I + h(A + BK))z_k, in
+    closed form: the minimum over the eigenvalues λ of A + BK of 2|Re λ|/|λ|².
+
+    Parameters
+    ----------
+    example : Example
+        A feedback-linearizable example (A, B of its linearization).
+    K : array-like, m × n
+        The gain of v = Kz.
+
+    Returns
+    -------
+    float
+        h*; 0 when some eigenvalue has Re λ ≥ 0 (no step is stable).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> round(forward_bound(ex, ex.controller.gain), 6), forward_bound(ex, -ex.controller.gain)
+    (0.221886, 0.0)
+    """
     lin = example.linearization
     lam = np.linalg.eigvals(np.array(lin.A, float) + np.array(lin.B, float) @ np.asarray(K, float))
     if np.any(lam.real >= 0):
@@ -180,7 +281,18 @@ def forward_bound(example, K) -> float:
 
 
 def controls_for(example, T: float | None = None) -> dict[str, Control]:
-    """The controls of ``example``'s explorer, by key (see the module docstring).
+    """The controls of ``example``'s explorer, by key, in display order (see the module docstring).
+
+    Parameters
+    ----------
+    example : Example
+        A feedback-linearizable example.
+    T : float, optional
+        The horizon (default ``example.T``): it bounds the range of h.
+
+    Returns
+    -------
+    dict of str to Control
 
     Examples
     --------
@@ -209,7 +321,7 @@ def controls_for(example, T: float | None = None) -> dict[str, Control]:
                             help="the discrete loop: " + ", ".join(SCHEMES))
     taken = {"h", "scheme"}
     state_names = [str(s) for s in ext.x]
-    _, k0 = base_gain(example)
+    _, k0 = _base_gain(example)
     gain_keys = []
     for j in range(len(k0)):
         key = _unique(f"k{j + 1}", taken | set(state_names), "_gain")
@@ -228,5 +340,5 @@ def controls_for(example, T: float | None = None) -> dict[str, Control]:
     return out
 
 
-__all__ = ["Control", "MAX_STEPS", "SCHEMES", "SCHEME_KINDS", "base_gain", "chains", "controls_for",
-           "forward_bound", "gain_matrix", "pretty_expr", "pretty_name", "step_symbol"]
+__all__ = ["Control", "MAX_STEPS", "SCHEMES", "SCHEME_KINDS", "controls_for", "forward_bound", "gain_matrix",
+           "pretty_expr", "pretty_name"]

@@ -29,8 +29,7 @@ from .. import plots
 from ..errors import DivergenceError, DomainError, FldiscError, InvalidInputError, SingularPointError
 from ..simulation import LinearLaw, largest_stable_step, simulate
 from . import messages
-from .controls import (MAX_STEPS, SCHEME_KINDS, SCHEMES, controls_for, forward_bound, gain_matrix,
-                       step_symbol)
+from .controls import MAX_STEPS, SCHEME_KINDS, SCHEMES, _step_symbol, controls_for, forward_bound, gain_matrix
 
 #: Tolerances of the explorer's reference (the continuous loop): far below the errors it shows.
 WIDGET_RTOL, WIDGET_ATOL = 1e-10, 1e-12
@@ -41,10 +40,37 @@ WIDGET_BOUND = 1e3
 
 @dataclass
 class View:
-    """What the explorer displays for one set of values: ``figure`` (a BookFigure) when the run
-    succeeded, else ``message``; plus ``values`` (as given, completed by the defaults), ``h``
-    (the step used), the trajectory and the error when there are any, and ``info`` (the largest
-    error, a note when the continuous reference could not be computed, the failure)."""
+    """What the explorer displays for one set of values: a figure, or a message.
+
+    Parameters
+    ----------
+    values, h, traj, error, message, figure, info
+        See Attributes.
+
+    Attributes
+    ----------
+    values : dict
+        The values asked for, completed by the defaults.
+    h : float or None
+        The step used (T/round(T/h)).
+    traj : Trajectory or None
+        The run (for a failed run, the part before the failure, when there is one).
+    error : numpy.ndarray or None
+        ‖ξ(t_k) − ξ_k‖₂ against the continuous closed loop.
+    message : str or None
+        The sentence shown instead of a figure; None when the run succeeded.
+    figure : BookFigure or None
+        The drawn figure (``Explorer.update`` with ``draw=True``).
+    info : dict
+        "max_error"; "note" when the continuous loop has no solution; "failure".
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> view = fd.widgets.Explorer(fd.examples.lander(), draw=False).compute(h=0.1)
+    >>> view.ok, view.h, view.traj.steps
+    (True, 0.1, 50)
+    """
 
     values: dict
     h: float | None = None
@@ -56,10 +82,11 @@ class View:
 
     @property
     def ok(self) -> bool:
+        """Whether the run succeeded (there is no message)."""
         return self.message is None
 
 
-def require_linearizable(example, owner: str = "explorer"):
+def _require_linearizable(example, owner: str = "explorer"):
     """InvalidInputError, saying why, for an Example without a linearization (or not an Example)."""
     from ..examples import Example
 
@@ -85,6 +112,24 @@ class Explorer:
     draw : bool
         Whether ``update`` draws the figure (False: data only, for tests and batch use).
 
+    Attributes
+    ----------
+    example : Example
+    T : float
+        The horizon.
+    schemes : dict
+        The three schemes of :data:`SCHEMES`, with a symbolic step.
+    controls : dict of str to Control
+        What the reader varies (:func:`fldisc.widgets.controls_for`).
+    defaults : dict
+        The example's value of every control.
+    state_keys, gain_keys : list of str
+        The keys of the initial-state and gain controls.
+    params : dict or None
+        The example's parameter values; ``pv`` the same as a tuple.
+    current : View or None
+        The last view computed by ``update``.
+
     Raises
     ------
     InvalidInputError
@@ -104,13 +149,13 @@ class Explorer:
     """
 
     def __init__(self, example, T: float | None = None, draw: bool = True):
-        require_linearizable(example, "Explorer")
+        _require_linearizable(example, "Explorer")
         self.example = example
         self.T = float(example.T if T is None else T)
         if not (math.isfinite(self.T) and self.T > 0):
             raise InvalidInputError(f"Explorer: the horizon T = {T!r} is not a positive number")
         ext = example.extended
-        self.H = step_symbol(ext)
+        self.H = _step_symbol(ext)
         self.schemes = {name: example.scheme(kind, self.H) for name, kind in SCHEME_KINDS.items()}
         self.controls = controls_for(example, self.T)
         self.defaults = {key: c.default for key, c in self.controls.items()}
@@ -127,14 +172,48 @@ class Explorer:
 
     # --- the pure part --------------------------------------------------------------------------
     def snap(self, h) -> float:
-        """The step actually used: T/round(T/h), so that T is a multiple of it (NaN for a value
-        that is not a positive number)."""
+        """The step actually used for ``h``: T/round(T/h), so that T is a multiple of it.
+
+        Parameters
+        ----------
+        h : float
+
+        Returns
+        -------
+        float
+            The snapped step; NaN for a value that is not a positive number.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.Explorer(fd.examples.paper_example(), draw=False)
+        >>> E.snap(0.3), E.snap(0.0123) == 10 / 813, E.snap(-1)
+        (0.30303030303030304, True, nan)
+        """
         if isinstance(h, bool) or not (isinstance(h, numbers.Real) and math.isfinite(h) and h > 0):
             return float("nan")
         return self.T / max(1, round(self.T / h))
 
     def gain(self, values: dict) -> np.ndarray:
-        """K of v = Kz for the gains in ``values`` (see :func:`fldisc.widgets.controls.gain_matrix`)."""
+        """The gain K of v = Kz for the chain gains in ``values``.
+
+        Parameters
+        ----------
+        values : dict
+            Holds every key of ``gain_keys`` (e.g. ``defaults``).
+
+        Returns
+        -------
+        numpy.ndarray
+            See :func:`fldisc.widgets.gain_matrix`.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.Explorer(fd.examples.paper_example(), draw=False)
+        >>> E.gain({**E.defaults, "k2": 2.0}).tolist()
+        [[-10.0, -10.0, -10.0, 0.0, 0.0], [0.0, 0.0, 0.0, -2.0, -2.0]]
+        """
         return gain_matrix(self.example, [values[k] for k in self.gain_keys])
 
     def _reference(self, x0: tuple, K: np.ndarray, t: np.ndarray):
@@ -167,8 +246,30 @@ class Explorer:
         return sol.sol(t).T
 
     def stability_bound(self, scheme: str, K) -> float:
-        """The largest stable h of the scheme's loop in z under v = Kz (for the plain Euler loop,
-        the lifted forward loop's: the bound of its linearization at the equilibrium Φ = 0)."""
+        """The largest stable h of the scheme's loop in z under v = Kz, remembered per (scheme, K).
+
+        Parameters
+        ----------
+        scheme : str
+            One of :data:`SCHEMES`.
+        K : array-like, m × n
+
+        Returns
+        -------
+        float
+            By :func:`fldisc.simulation.largest_stable_step` for the lifted midpoint loop, in
+            closed form (:func:`fldisc.widgets.forward_bound`) for the lifted forward loop; for
+            the plain Euler loop, the lifted forward loop's, which is the bound of its
+            linearization at the equilibrium Φ = 0. 0 when no step is stable.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.Explorer(fd.examples.paper_example(), draw=False)
+        >>> K = E.gain(E.defaults)
+        >>> round(E.stability_bound("lifted forward", K), 4), round(E.stability_bound("lifted midpoint", K), 4)
+        (0.2219, 0.2)
+        """
         K = np.asarray(K, dtype=float)
         key = (scheme, K.tobytes())
         if key not in self._bounds:
@@ -182,8 +283,28 @@ class Explorer:
         return self._bounds[key]
 
     def compute(self, **values) -> View:
-        """Simulate for ``values`` (any of the keys of ``self.controls``; the rest default) and
-        return the View without a figure."""
+        """Simulate for ``values`` and return the View, without drawing.
+
+        Parameters
+        ----------
+        **values
+            Any of the keys of ``controls`` (h, scheme, the gains, the initial state); the others
+            take their defaults. Bad values give a View with a message, not an exception.
+
+        Returns
+        -------
+        View
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.Explorer(fd.examples.two_tanks(), draw=False)
+        >>> E.compute(x1=-0.2).message[:61]
+        'The initial state (x₁ = −0.2, x₂ = 0.3) is outside the domain'
+        >>> view = E.compute(h=0.1, scheme="lifted midpoint")
+        >>> view.ok, round(view.info["max_error"], 3)
+        (True, 0.035)
+        """
         v = {**self.defaults, **values}
         unknown = set(values) - set(self.defaults)
         if unknown:
@@ -237,7 +358,24 @@ class Explorer:
         return View(v, h, traj=traj, error=error, info=info)
 
     def title(self, view: View) -> str:
-        """The figure's title: scheme, the step used, the gains and the largest error."""
+        """The figure's title for a successful view.
+
+        Parameters
+        ----------
+        view : View
+
+        Returns
+        -------
+        str
+            The scheme, the step used, the gains and the largest error.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.Explorer(fd.examples.paper_example(), draw=False)
+        >>> E.title(E.compute())
+        'lifted forward, h = 0.01, k1 = 10, k2 = 10; max error 1.81e-02'
+        """
         gains = ", ".join(f"{k} = {view.values[k]:.3g}" for k in self.gain_keys)
         text = f"{view.values['scheme']}, h = {view.h:.4g}, {gains}"
         if view.error is not None:
@@ -247,7 +385,27 @@ class Explorer:
         return text
 
     def update(self, **values) -> View:
-        """Simulate and redraw: the View, with its figure drawn (when the run succeeded)."""
+        """Simulate and redraw: the pure entry point of every control.
+
+        Parameters
+        ----------
+        **values
+            As for :meth:`compute`.
+
+        Returns
+        -------
+        View
+            With its figure drawn when the run succeeded (and ``draw`` is on); also kept as
+            ``current``.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.explorer(fd.examples.paper_example())
+        >>> view = E.update(h=0.05, scheme="plain Euler")
+        >>> view.ok, view.figure is not None, E.current is view
+        (True, True, True)
+        """
         view = self.compute(**values)
         if view.ok and self.draw:
             if self._fig is None:
@@ -259,7 +417,27 @@ class Explorer:
         return view
 
     def render(self, view: View) -> tuple[bytes | None, str | None]:
-        """(PNG bytes, None) for a figure, (None, HTML) for a message."""
+        """What the widget shows for a view.
+
+        Parameters
+        ----------
+        view : View
+
+        Returns
+        -------
+        (bytes or None, str or None)
+            (PNG bytes, None) for a figure, (None, HTML) for a message.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.explorer(fd.examples.paper_example())
+        >>> png, html = E.render(E.update())
+        >>> png[:4], html
+        (b'\\x89PNG', None)
+        >>> E.render(E.update(h=0.5))[1][:50]
+        "<div style='padding:1em;background:#fff4e5;border:"
+        """
         if view.ok and view.figure is not None:
             return plots.explorer_png(view.figure), None
         import html
@@ -269,7 +447,19 @@ class Explorer:
 
     # --- the widget -----------------------------------------------------------------------------
     def widget(self):
-        """The ipywidgets UI (built once): sliders, the scheme buttons and the display."""
+        """The ipywidgets UI, built once: sliders, the scheme buttons and the display.
+
+        Returns
+        -------
+        ipywidgets.VBox
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.explorer(fd.examples.lander())
+        >>> type(E.widget()).__name__, sorted(E._ui["controls"])
+        ('VBox', ['h', 'h_0', 'k1', 'scheme', 'v'])
+        """
         if self._ui is None:
             from .ui import build_ui
 
@@ -278,11 +468,40 @@ class Explorer:
         return self._ui["box"]
 
     def values(self) -> dict:
-        """The current values of the controls."""
+        """The current values of the widget's controls.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.explorer(fd.examples.lander())
+        >>> _ = E.widget()
+        >>> E.values()["scheme"], E.values()["h_0"]
+        ('lifted forward', 2.0)
+        """
         return {name: w.value for name, w in self._ui["controls"].items()}
 
     def refresh(self) -> View:
-        """Re-run with the controls' values and show the result (the callback of every control)."""
+        """Re-run with the controls' values and show the result: the callback of every control.
+        An unexpected exception is shown as a message, so that a control never leaves the
+        display stale.
+
+        Returns
+        -------
+        View
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> E = fd.widgets.explorer(fd.examples.lander())
+        >>> _ = E.widget()
+        >>> E._ui["controls"]["h"].value = 2.5   # what a slider move does: refresh() runs
+        >>> E.current.h, E.current.ok
+        (2.5, True)
+        """
         try:
             view = self.update(**self.values())
         except Exception as exc:  # a control must never leave the display stale or raise in the frontend
@@ -350,4 +569,4 @@ def explorer(example=None, T: float | None = None) -> Explorer:
     return Explorer(example, T)
 
 
-__all__ = ["Explorer", "View", "WIDGET_ATOL", "WIDGET_BOUND", "WIDGET_RTOL", "explorer", "require_linearizable"]
+__all__ = ["Explorer", "View", "WIDGET_ATOL", "WIDGET_BOUND", "WIDGET_RTOL", "explorer"]

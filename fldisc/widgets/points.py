@@ -20,11 +20,24 @@ def _factor(example, j: int, pv):
 
 
 def singular_point(example, fraction: float = 1.0, factor: int = 0):
-    """A point on the way from ``example.x0`` to the singular set of Φ: ``fraction`` = 1 gives a
-    point on it, 0.9 one nine tenths of the way there (near it). The path moves the one
-    coordinate on which the factor ``factor`` of the singular set depends most at x0, and the
-    point on the set is found by Newton's method along it. Returns (point, text) with text
-    naming the factor's value there, or None when the singular set is empty or not reached.
+    """A point on the way from ``example.x0`` to the singular set of Φ.
+
+    The path moves the one coordinate on which the factor ``factor`` of the singular set depends
+    most at x0; the point on the set is found by Newton's method along it.
+
+    Parameters
+    ----------
+    example : Example
+    fraction : float
+        1 gives a point on the set, 0.9 one nine tenths of the way there (near it).
+    factor : int
+        Which factor of ``example.linearization.singular_set``.
+
+    Returns
+    -------
+    (numpy.ndarray, str) or None
+        The point and a text naming the factor's value there; None when the singular set is
+        empty or Newton's method does not reach it.
 
     Examples
     --------
@@ -64,7 +77,24 @@ def singular_point(example, fraction: float = 1.0, factor: int = 0):
 
 
 def is_regular(example, x) -> bool:
-    """Whether x is inside the domain and off the singular set of the example's Φ."""
+    """Whether x is inside the domain and off the singular set of the example's Φ.
+
+    Parameters
+    ----------
+    example : Example
+    x : sequence of float
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.two_tanks()
+    >>> is_regular(ex, [0.5, 0.3]), is_regular(ex, [0.0, 0.3])
+    (True, False)
+    """
     if positivity_violations(example, x):
         return False
     try:
@@ -75,10 +105,21 @@ def is_regular(example, x) -> bool:
 
 
 def initial_states(example, count: int = 6) -> dict[str, np.ndarray]:
-    """``count`` labelled initial states of the extended system: the example's ξ(0); a point
-    nine tenths of the way to the singular set (when it is not empty); then the plant's part of
-    ξ(0) scaled by 2, −1, 1/2 and shifted, the compensator's part kept — each only if it is a
-    regular point inside the domain.
+    """Labelled initial states of the extended system worth exploring.
+
+    The example's ξ(0); a point nine tenths of the way to the singular set (when it is not
+    empty); then the plant's part of ξ(0) scaled by 2, −1, 1/2, 3/2, 3/4 and shifted, the
+    compensator's part kept — each only if it is a regular point inside the domain.
+
+    Parameters
+    ----------
+    example : Example
+    count : int
+        How many (fewer when not enough candidates are regular).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
 
     Examples
     --------

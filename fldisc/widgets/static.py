@@ -23,10 +23,11 @@ indices ``k``; time is t = k·h.
 
 from __future__ import annotations
 
+import hashlib
 import html
 import json
 import math
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +36,7 @@ from ..errors import InvalidInputError
 from ..simulation import LinearLaw, simulate
 from . import messages
 from .controls import SCHEMES, pretty_name
-from .explorer import WIDGET_BOUND, Explorer, require_linearizable
+from .explorer import WIDGET_BOUND, Explorer, _require_linearizable
 from .points import initial_states, is_regular
 
 HERE = Path(__file__).parent
@@ -47,14 +48,37 @@ _CONTROL = ("#8c564b", "#17becf", "#e377c2", "#bcbd22")
 
 
 @cache
-def asset(name: str) -> str:
+def _asset(name: str) -> str:
     """The text of one of the renderer's files (static_explorer.js, static_explorer.css)."""
     return (HERE / name).read_text(encoding="utf-8")
 
 
 def default_steps(example, T: float, per_decade: int = 4, bound: float | None = None) -> list[float]:
-    """A log grid of step sizes from a tenth of ``example.h`` to 4 times the largest stable
-    step ``bound`` (capped at T/2), through ``example.h``, each snapped to T/round(T/h)."""
+    """A log grid of step sizes for the static explorer.
+
+    Parameters
+    ----------
+    example : Example
+        Its step ``example.h`` is on the grid.
+    T : float
+        The horizon: every step is snapped to T/round(T/h), and none exceeds T/2.
+    per_decade : int
+    bound : float, optional
+        The largest stable step: the grid reaches 4 times it (default, or when it is not a
+        positive finite number: T/2).
+
+    Returns
+    -------
+    list of float
+        From a tenth of ``example.h`` up, sorted, without repeats.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> hs = default_steps(fd.examples.paper_example(), 10.0, bound=0.2219)
+    >>> len(hs), hs[0], hs[4], hs[-1]
+    (13, 0.001, 0.01, 1.0)
+    """
     h0 = float(example.h)
     top = T / 2 if bound is None or not math.isfinite(bound) or bound <= 0 else min(T / 2, 4 * bound)
     top = max(top, 3 * h0)
@@ -68,11 +92,26 @@ ERROR_FLOOR = 1e-17
 
 
 def kept_points(columns: np.ndarray, points: int, tol: float = 2.5e-3) -> np.ndarray:
-    """The indices 0 = k_0 < k_1 < … < L − 1 of the rows of ``columns`` (L × c, one curve per
-    column over a uniform grid) to keep for a plot: all of them when L ≤ points + 1; else, top
-    down, the row farthest from the piecewise-linear interpolation of the rows kept so far (each
-    column scaled to its range), until every curve is within ``tol`` of its range or points + 1
-    rows are kept. A transient gets its points, a flat tail few.
+    """The rows of a set of curves to keep for a plot: where they bend.
+
+    All of them when there are at most points + 1; else, top down, the row farthest from the
+    piecewise-linear interpolation of the rows kept so far (each column scaled to its range),
+    until every curve is within ``tol`` of its range or points + 1 rows are kept. A transient
+    gets its points, a flat tail few.
+
+    Parameters
+    ----------
+    columns : array-like, L × c
+        One curve per column, over a uniform grid.
+    points : int
+        At most points + 1 rows are kept.
+    tol : float
+        The largest deviation left, as a fraction of each curve's range.
+
+    Returns
+    -------
+    numpy.ndarray
+        The indices 0 = k_0 < k_1 < … < L − 1 of the kept rows.
 
     Examples
     --------
@@ -133,15 +172,50 @@ def _log_series(values) -> list:
 class StaticExplorer:
     """Runs of an Example precomputed over (scheme, initial state, h), and their HTML explorer.
 
-    Built by :func:`static_explorer`. ``data`` is the JSON-ready dict the page embeds;
-    ``runs[s][i][j]`` is the run of scheme s from initial state i with step ``hs[j]``: a dict
-    with the trajectory (``t``, ``x``, ``u``, ``error``, full resolution) or ``message``.
-    ``html()`` (and ``_repr_html_``) give the fragment; ``size`` its length in bytes.
+    Built by :func:`static_explorer`, which documents the parameters. Immutable once built.
+
+    Parameters
+    ----------
+    example, hs, x0s, schemes, T, points
+        See :func:`static_explorer`.
+    digits : int
+        Significant digits kept of each series.
+
+    Attributes
+    ----------
+    example : Example
+    explorer : Explorer
+        The explorer whose sentences, references and bounds the runs use.
+    T : float
+    schemes : tuple of str
+    hs : list of float
+        The step sizes (snapped).
+    x0s : dict of str to numpy.ndarray
+        The labelled initial states.
+    K : numpy.ndarray
+        The gain of the example's law.
+    bounds : dict of str to float
+        The largest stable step of each scheme's loop in z.
+    runs : list
+        ``runs[s][i][j]``: the run of scheme s from initial state i with step ``hs[j]``, a dict
+        with the trajectory at full resolution (``t``, ``x``, ``u``, ``error``) or ``message``.
+
+    Raises
+    ------
+    InvalidInputError
+        See :func:`static_explorer`.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> S = StaticExplorer(fd.examples.lander(), hs=(0.05, 0.5), x0s={"start": [2.0, -0.5]})
+    >>> S.hs, list(S.x0s), S.runs[0][0][1]["x"].shape
+    ([0.05, 0.5], ['start'], (11, 2))
     """
 
     def __init__(self, example, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None, points: int = 150,
                  digits: int = 4):
-        require_linearizable(example, "static_explorer")
+        _require_linearizable(example, "static_explorer")
         self.example = example
         self.explorer = E = Explorer(example, T, draw=False)
         self.T = E.T
@@ -239,7 +313,16 @@ class StaticExplorer:
 
     @property
     def data(self) -> dict:
-        """The JSON-ready description of the explorer and its runs (see the module docstring)."""
+        """The JSON-ready description of the explorer and its runs (see the module docstring):
+        a new dict on each access."""
+        return json.loads(self._payload)
+
+    @cached_property
+    def _payload(self) -> str:
+        """The data as compact JSON (computed once)."""
+        return json.dumps(self._data(), ensure_ascii=False, separators=(",", ":"), allow_nan=False)
+
+    def _data(self) -> dict:
         ex, E = self.example, self.explorer
         ext = ex.extended
         gains = ", ".join(f"{k} = {v:.3g}" for k, v in zip(E.gain_keys, (E.defaults[k] for k in E.gain_keys)))
@@ -263,17 +346,36 @@ class StaticExplorer:
         }
 
     def html(self) -> str:
-        """The self-contained HTML fragment: styles, data, renderer (no external file)."""
-        payload = json.dumps(self.data, ensure_ascii=False, separators=(",", ":"), allow_nan=False)
-        payload = payload.replace("</", "<\\/")  # never close the <script> early
-        uid = f"fldisc-sx-{abs(hash((self.example.name, len(payload), payload[:2000]))) % 10 ** 10}"
+        """The self-contained HTML fragment of the explorer.
+
+        Returns
+        -------
+        str
+            A ``<div>`` holding the styles, the data (``<script type="application/json">``) and
+            the renderer (an inline ``<script>``); it loads no file. Its id is a hash of the data,
+            so the same runs give the same page.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> S = StaticExplorer(fd.examples.lander(), hs=(0.05,), x0s={"start": [2.0, -0.5]})
+        >>> html = S.html()
+        >>> html.startswith('<div class="fldisc-sx" id="fldisc-sx-'), html.count("</script>"), "src=" in html
+        (True, 2, False)
+        """
+        return self._html
+
+    @cached_property
+    def _html(self) -> str:
+        payload = self._payload.replace("</", "<\\/")  # never close the <script> early
+        uid = "fldisc-sx-" + hashlib.sha1(payload.encode("utf-8")).hexdigest()[:12]
         title = html.escape(f"Explorer of {self.example.name}: precomputed runs")
         return (f'<div class="fldisc-sx" id="{uid}" role="group" aria-label="{title}">'
-                f"<style>{asset('static_explorer.css')}</style>"
-                f'<noscript><p class="fldisc-sx-message">This explorer needs JavaScript in the browser; the '
-                f"figures above show the same dependence on h.</p></noscript>"
+                f"<style>{_asset('static_explorer.css')}</style>"
+                f'<noscript><p class="fldisc-sx-message">This explorer needs JavaScript in the browser.</p>'
+                f"</noscript>"
                 f'<script type="application/json" class="fldisc-sx-data">{payload}</script>'
-                f"<script>{asset('static_explorer.js')}\nfldiscStaticExplorer(document.getElementById('{uid}'));"
+                f"<script>{_asset('static_explorer.js')}\nfldiscStaticExplorer(document.getElementById('{uid}'));"
                 f"</script></div>")
 
     def _repr_html_(self) -> str:

@@ -8,7 +8,25 @@ from __future__ import annotations
 
 
 def make_control(c):
-    """The ipywidget of one :class:`~fldisc.widgets.controls.Control`."""
+    """The ipywidget of one :class:`~fldisc.widgets.controls.Control`.
+
+    Parameters
+    ----------
+    c : Control
+
+    Returns
+    -------
+    ipywidgets.Widget
+        ToggleButtons for the scheme, a FloatLogSlider for a log control, else a FloatSlider;
+        sliders with ``step`` set and ``continuous_update=False``.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> w = make_control(fd.widgets.controls_for(fd.examples.lander())["h"])
+    >>> type(w).__name__, w.continuous_update, w.step, round(w.value, 6)
+    ('FloatLogSlider', False, 0.05, 0.01)
+    """
     import ipywidgets as W
 
     style = {"description_width": "4.5em"}
@@ -25,7 +43,24 @@ def make_control(c):
 
 
 def build_ui(explorer) -> dict:
-    """The widgets of ``explorer``: {"controls", "image", "message", "display", "box"}."""
+    """The widgets of an explorer, each control wired to ``explorer.refresh``.
+
+    Parameters
+    ----------
+    explorer : Explorer
+
+    Returns
+    -------
+    dict
+        {"controls": {key: widget}, "image", "message", "display", "box"}.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ui = build_ui(fd.widgets.Explorer(fd.examples.lander()))
+    >>> list(ui["controls"]), type(ui["box"]).__name__
+    (['h', 'scheme', 'k1', 'h_0', 'v'], 'VBox')
+    """
     import ipywidgets as W
 
     controls = {key: make_control(c) for key, c in explorer.controls.items()}
