@@ -349,6 +349,8 @@ def test_the_kernel_free_explorer_responds_to_every_control(browser, server, htm
     shows its sentence. The page (HTML and every file it loads) weighs at most 5 MB, and the
     console stays clean."""
     context = browser.new_context(viewport={"width": WIDTHS[0], "height": 900}, service_workers="block")
+    context.set_default_timeout(PAGE_TIMEOUT_MS)
+    context.set_default_navigation_timeout(PAGE_TIMEOUT_MS)
     page = context.new_page()
     loaded, problems = [], []
     page.route("**/*", lambda r: r.continue_() if r.request.url.startswith(server + "/") else
