@@ -15,6 +15,7 @@ from .maps import (AffineMap, DiscretizationMap, LiftedMap, backward_euler_map, 
 from .schemes import (DiscreteSystem, FLScheme, euler_discretization, fl_discretization,
                       induced_scheme, linear_form)
 from .systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
+from .systems_general import InputExtension, NonlinearSystem, input_extension
 from .simulation import LinearLaw, Trajectory, global_error, reference_trajectory, simulate
 from .verdict import Verdict
 
@@ -22,6 +23,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ControlAffineSystem", "DynamicCompensator", "ExtendedSystem", "extend",
+    "InputExtension", "NonlinearSystem", "input_extension",
     "Distribution", "ad", "jacobian", "lie_bracket", "lie_derivative",
     "FeedbackLaw", "Linearization", "brunovsky", "linearize_by_outputs", "relative_degree",
     "static_fl_test", "Verdict", "errors", "examples", "maps", "numeric", "schemes", "simulate",

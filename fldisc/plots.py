@@ -578,3 +578,44 @@ def math_lines(lhs: str, expr, width: float = 48, order: str | None = None, alig
     lines.append(line)
     rows = first + " \\\\ &\\quad ".join(lines)
     return "\\begin{aligned}" + rows + "\\end{aligned}" if aligned else rows
+
+
+# ==============================================================================================
+# Accuracy per cost (book/10_higher_order): error against wall time, one panel per system.
+# ==============================================================================================
+
+#: Markers of the schemes of a work–precision figure, in the order they are given.
+WORK_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "*")
+
+
+def work_precision_plot(studies: Sequence, title: str | None = None) -> BookFigure:
+    """Error against wall time, log–log, one panel per :class:`~fldisc.simulation.WorkPrecision`
+    (its ``system`` as the title); in each, one curve per scheme through its step sizes (the
+    largest step marked by a larger symbol). A scheme keeps its colour and marker across panels,
+    and the legend, below the panels, is shared.
+    """
+    studies = list(studies)
+    if not studies:
+        raise InvalidInputError("work_precision_plot: give at least one WorkPrecision")
+    fig = BookFigure(figsize=(COLUMN_WIDTH, 3.5), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(studies)))
+    style: dict = {}
+    for ax, st in zip(axes, studies):
+        for label in st.errors:
+            k = style.setdefault(label, len(style))
+            color, marker = f"C{k % 10}", WORK_MARKERS[k % len(WORK_MARKERS)]
+            t, e = np.asarray(st.times[label], float), np.asarray(st.errors[label], float)
+            ax.loglog(t, e, "-", marker=marker, color=color, ms=3.5, lw=1.1, label=label)
+            i = int(np.argmax(st.hs))
+            ax.loglog(t[i], e[i], marker=marker, color=color, ms=6.5, ls="none")
+        ax.set_title(st.system, fontsize=9)
+        ax.set_xlabel("wall time [s]", fontsize=8.5)
+        ax.tick_params(labelsize=7.5)
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.grid(True, which="major", alpha=0.3)
+    axes[0].set_ylabel(r"$\max_k \|\xi_k - \xi(t_k)\|_2$", fontsize=8.5)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(4, len(labels)), fontsize=7.5)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig

@@ -1,9 +1,14 @@
-"""Discrete-time systems and schemes: the schemes discretization maps induce (``base``) and the
-feedback-linearizable scheme of the main theorem with its certificate (``fl``)."""
+"""Discrete-time systems and schemes: the schemes discretization maps induce (``base``), the
+feedback-linearizable scheme of the main theorem with its certificate (``fl``), and the lifted
+schemes beyond the θ-family: linear two-step methods on the augmented state (``multistep``) and
+the exact discretization of the linear system (``exact``)."""
 
 from .base import (DiscreteSystem, check_step, euler_discretization, fl_discretization, induced_parts,
                    induced_scheme, linear_form, linear_form_numeric, step_value)
+from .exact import ExactScheme, exact_linear_form, lifted_exact
 from .fl import FLScheme
+from .multistep import TWO_STEP_METHODS, TwoStepScheme, lifted_two_step
 
-__all__ = ["DiscreteSystem", "FLScheme", "check_step", "euler_discretization", "fl_discretization",
-           "induced_parts", "induced_scheme", "linear_form", "linear_form_numeric", "step_value"]
+__all__ = ["DiscreteSystem", "ExactScheme", "FLScheme", "TWO_STEP_METHODS", "TwoStepScheme", "check_step",
+           "euler_discretization", "exact_linear_form", "fl_discretization", "induced_parts", "induced_scheme",
+           "lifted_exact", "lifted_two_step", "linear_form", "linear_form_numeric", "step_value"]

@@ -6,12 +6,14 @@
 - :func:`reference_trajectory`: continuous, sampled, digital and replay loops (``references``);
 - :func:`global_error`, :func:`local_error`, :func:`observed_order`, :func:`convergence_study`
   (``accuracy``);
+- :func:`work_precision`: error against wall time, for several schemes and steps (``cost``);
 - :func:`closed_loop_matrix`, :func:`closed_loop_eigenvalues`, :func:`largest_stable_step`
   (``stability``).
 """
 
 from .accuracy import (ConvergenceStudy, controller_for_reference, convergence_study, global_error,
                        local_error, observed_order)
+from .cost import WorkPrecision, work_precision
 from .laws import LinearLaw, TrackingLaw, gain_array
 from .loops import DIVERGENCE_FACTOR, METHODS, initial_state, methods_for, simulate
 from .references import LOOPS, REF_ATOL, REF_RTOL, exact_step, reference_trajectory
@@ -22,4 +24,4 @@ __all__ = ["ConvergenceStudy", "DIVERGENCE_FACTOR", "Failure", "LOOPS", "LinearL
            "REF_RTOL", "TrackingLaw", "Trajectory", "closed_loop_eigenvalues", "closed_loop_matrix", "controller_for_reference",
            "convergence_study", "exact_step", "gain_array", "global_error", "initial_state",
            "largest_stable_step", "local_error", "methods_for", "observed_order", "reference_trajectory",
-           "simulate", "spectral_radius"]
+           "simulate", "spectral_radius", "WorkPrecision", "work_precision"]

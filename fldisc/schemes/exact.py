@@ -1,0 +1,213 @@
+"""The exact discretization of the linear system in z, lifted back through Φ.
+
+For dz/dt = Az + Bv with v held over a step, z_{k+1} = e^{Ah}z_k + Γ_h B v_k with
+Γ_h = ∫₀ʰ e^{As} ds. Written as a control system in μ_k, with v_k = ψ(ξ_k, μ_k) the new input
+that μ_k is at ξ_k (the linearizing feedback μ = α̃(ξ) + β̃(ξ)v at ξ_k, inverted; see
+:mod:`fldisc.schemes._linear_side`), the lifted scheme is
+
+    Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B ψ(ξ_k, μ_k),
+
+explicit in the chart Φ. Under μ_k = α̃(ξ_k) + β̃(ξ_k)v_k it is the exact flow of the closed loop
+with *v* held over the step, i.e. with μ(t) = α̃(ξ(t)) + β̃(ξ(t))v_k varying inside it. A
+zero-order hold holds μ instead: as a model of the plant with μ held, it is a scheme of order
+one (``book/10_higher_order`` measures it). A is nilpotent (Brunovsky), so e^{Ah} and Γ_h are
+polynomials in h.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from .._sym import as_count, residual_is_zero
+from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteError, SingularPointError
+from ..numeric import compile_matrix
+from ..systems import ControlAffineSystem
+from ..verdict import Verdict
+from ._linear_side import identity_check, require_lifting, top_drift
+from .base import DiscreteSystem, check_step, step_value
+
+#: The numeric certificate accepts a relative residual up to this.
+CERTIFICATE_TOL = 1e-12
+
+
+def exact_linear_form(A, B, h) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
+    """(e^{Ah}, Γ_h B) with Γ_h = ∫₀ʰ e^{As} ds, for a nilpotent A (finite sums in h).
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> h = sp.Symbol("h", positive=True)
+    >>> Ad, Bd = fd.schemes.exact_linear_form(*fd.brunovsky([2]), h)
+    >>> Ad.tolist(), Bd.tolist()
+    ([[1, h], [0, 1]], [[h**2/2], [h]])
+    """
+    A, B = sp.Matrix(A), sp.Matrix(B)
+    n = A.rows
+    if not (A ** n).is_zero_matrix:
+        raise InvalidInputError("exact_linear_form: A must be nilpotent (a Brunovsky matrix)")
+    E, G = sp.zeros(n), sp.zeros(n)
+    P = sp.eye(n)
+    for j in range(n):
+        E += P * h ** j / sp.factorial(j)
+        G += P * h ** (j + 1) / sp.factorial(j + 1)
+        P = P * A
+    return sp.ImmutableMatrix(E.applyfunc(sp.expand)), sp.ImmutableMatrix((G * B).applyfunc(sp.expand))
+
+
+class ExactScheme(DiscreteSystem):
+    """Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B ψ(ξ_k, μ_k) (see the module docstring).
+
+    Extra attributes: ``linearization``, ``linear_form`` = (e^{Ah}, Γ_h B) in the step symbol,
+    ``image_form`` (the right-hand side, an expression in (ξ_k, μ_k)). The discrete linearizing
+    feedback is :meth:`feedback`, μ_k = α̃(ξ_k) + β̃(ξ_k)v_k.
+    """
+
+    def __init__(self, system, lin, hs, hv, name):
+        self.linearization = lin
+        self.linear_form = exact_linear_form(lin.A, lin.B, hs)
+        Ad, Bd = (sp.Matrix(M) for M in self.linear_form)
+        psi = sp.Matrix(lin.decoupling_matrix) * sp.Matrix(system.u) + top_drift(lin)
+        self._target = sp.ImmutableMatrix(Ad * sp.Matrix(lin.phi) + Bd * psi)
+        taken = system.symbol_names | {hs.name}
+        from .base import _suffixed
+
+        xn = _suffixed(system.x, "_next", taken)
+        residual = sp.Matrix(lin.phi).subs(dict(zip(system.x, xn)), simultaneous=True) - self._target
+        super().__init__(system, hs, residual=residual, x_next=xn, h_value=hv, name=name)
+
+    @property
+    def chart_form(self):
+        """(Q, Φ) with Φ(ξ_{k+1}) = Q(ξ_k, μ_k)."""
+        return self._target, self.linearization.phi
+
+    @property
+    def image_form(self) -> sp.ImmutableMatrix:
+        """Φ(ξ_{k+1}) as an expression in (ξ_k, μ_k)."""
+        return self._target
+
+    @cached_property
+    def _linear_fun(self):
+        A, B = self.linear_form
+        return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
+
+    def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
+        """(e^{Ah}, Γ_h B) as float arrays at the step ``h`` (default: the scheme's)."""
+        fa, fb = self._linear_fun
+        hv = self._h(h)
+        return fa((hv,)), fb((hv,))
+
+    def feedback(self, xi, v, h=None, params=None) -> np.ndarray:
+        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k (the same at every h)."""
+        xi, v = np.asarray(xi, float), np.asarray(v, float)
+        if xi.shape != (self.n,) or v.shape != (self.m,):
+            raise DimensionError(f"{self.name}: ξ of shape {xi.shape} and v of shape {v.shape}, expected "
+                                 f"({self.n},) and ({self.m},)")
+        if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(v))):
+            raise NonFiniteError(f"{self.name}: ξ = {xi.tolist()}, v = {v.tolist()} is not finite")
+        pv = self.system.param_values(params, self.name)
+        lin = self.linearization
+        lin._check_regular(xi, pv)
+        return lin._feedback_fun(xi, v, pv)[:, 0]
+
+    def certificate(self, at=None, samples: int = 5, h_value: float | None = None, seed: int = 0,
+                    radius: float = 0.1, params=None) -> Verdict:
+        """Check that z_{k+1} = e^{Ah}z_k + Γ_h B v_k under μ_k = α̃(ξ_k) + β̃(ξ_k)v_k.
+
+        Symbolic: ψ(ξ, α̃ + β̃v) − v ≡ 0 and V(ξ, μ) = AΦ + Bψ(ξ, μ). Numeric: at ``samples``
+        random regular points within ``radius`` of ``at`` and random v, one step (Newton on Φ)
+        compared with e^{Ah}Φ(ξ_k) + Γ_h B v_k to 1e-12 (relative).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> bool(fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01).certificate(at=ex.x0))
+        True
+        """
+        samples = as_count(samples, "samples", f"{self.name}: certificate")
+        hv = (self.h_value or 1e-2) if h_value is None else step_value(h_value, f"{self.name}: certificate")
+        pv = self.system.param_values(params, f"{self.name}: certificate")
+        if isinstance(radius, bool) or not (isinstance(radius, (int, float)) and 0 < radius < np.inf):
+            raise InvalidInputError(f"{self.name}: certificate radius must be a positive number, got {radius!r}")
+        lin = self.linearization
+        center = np.zeros(self.n) if at is None else np.asarray(at, dtype=float)
+        if center.shape != (self.n,):
+            raise DimensionError(f"{self.name}: certificate at has shape {center.shape}, expected ({self.n},)")
+        if not np.all(np.isfinite(center)):
+            raise NonFiniteError(f"{self.name}: certificate at = {center.tolist()} is not finite")
+        lin._check_regular(center, pv)
+        ok1, r1 = identity_check(lin)
+        psi = sp.Matrix(lin.decoupling_matrix) * sp.Matrix(lin.feedback) + top_drift(lin)
+        ok2, r2 = residual_is_zero(psi - sp.Matrix(lin.v))
+        steps = [("symbolic: V(ξ, μ) − (AΦ + B(Γμ + b))", r1), ("symbolic: ψ(ξ, α̃ + β̃v) − v", r2)]
+        Ad, Bd = self.linear_matrices(hv)
+        rng = np.random.default_rng(seed)
+        worst, worst_point, done = 0.0, None, 0
+        for _ in range(20 * samples):
+            if done == samples:
+                break
+            xi = center + radius * rng.standard_normal(self.n)
+            v = rng.standard_normal(self.m)
+            try:
+                lin._check_regular(xi, pv)
+                mu = lin._feedback_fun(xi, v, pv)[:, 0]
+                xn = self._solve(xi, mu, hv, pv)[:self.n]
+            except (SingularPointError, DomainError):
+                continue
+            z, zn = lin._phi(xi, pv), lin._phi(xn, pv)
+            err = float(np.max(np.abs(zn - (Ad @ z + Bd @ v))) / (1 + np.max(np.abs(zn))))
+            done += 1
+            if err >= worst:
+                worst, worst_point = err, {"xi": xi, "v": v, "h": hv}
+        if done < samples:
+            raise SingularPointError(f"{self.name}: too few regular sample points near {center.tolist()} "
+                                     f"(radius {radius}); pass a smaller radius or another at=")
+        steps.append(("numeric: max relative |Φ(ξ⁺) − (e^(Ah)z + Γ_h B v)|", worst))
+        if ok1 and ok2 and worst <= CERTIFICATE_TOL:
+            return Verdict(True, f"{self.name}: with μ = α̃(ξ_k) + β̃(ξ_k)v_k, z_(k+1) = e^(Ah)z_k + Γ_h B v_k "
+                                 f"holds symbolically and numerically (max relative residual {worst:.1e} at "
+                                 f"{samples} points near {np.round(center, 6).tolist()}, h = {hv:g})",
+                           steps=tuple(steps))
+        return Verdict(False, f"{self.name}: z_(k+1) ≠ e^(Ah)z_k + Γ_h B v_k (max relative residual {worst:.1e})",
+                       witness=worst_point, steps=tuple(steps))
+
+    def __repr__(self) -> str:
+        return f"ExactScheme({self.system.name!r}, n={self.n}, m={self.m})"
+
+
+def lifted_exact(system: ControlAffineSystem, lin, h) -> ExactScheme:
+    """The exact discretization of dz/dt = Az + Bv (v held) lifted through Φ, as a control system
+    in μ: Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B ψ(ξ_k, μ_k) (an :class:`ExactScheme`).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    lin : Linearization of ``system``
+    h : positive sympy Symbol or positive number
+
+    Raises
+    ------
+    InvalidInputError
+        When ``system`` or ``lin`` is not of the right kind or ``lin`` is of another system.
+    StepSizeError, SymbolClashError
+        For a bad step.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> s = fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01)
+    >>> xi1 = s.step(ex.x0, s.feedback(ex.x0, [0.0, 0.0]))
+    >>> Ad, Bd = s.linear_matrices()
+    >>> bool(np.allclose(ex.linearization.phi_numeric(xi1), Ad @ ex.linearization.phi_numeric(ex.x0)))
+    True
+    """
+    system, lin = require_lifting(system, lin, "lifted_exact")
+    hs, hv = check_step(h, "lifted_exact", system.symbol_names | {s.name for s in lin.v + lin.z})
+    return ExactScheme(system, lin, hs, hv, f"lifted exact scheme of {system.name}")
+
+
+__all__ = ["ExactScheme", "exact_linear_form", "lifted_exact"]

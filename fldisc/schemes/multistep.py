@@ -1,0 +1,429 @@
+"""Linear two-step methods applied in the linear coordinates and lifted back through Φ.
+
+The paper leaves higher-order schemes by multistep discretizations as future work
+:cite:`jindal2024dynamic`. A linear two-step method
+
+    α₂z_{k+1} + α₁z_k + α₀z_{k−1} = h(β₂ż_{k+1} + β₁ż_k + β₀ż_{k−1})
+
+is applied to the field that the input of the current step induces in z = Φ(ξ),
+ż = V(ξ, μ_k) = DΦ(ξ)(F(ξ) + G(ξ)μ_k) (see :mod:`fldisc.schemes._linear_side`), *with μ_k at every
+point it samples*: for μ held over the step this is the method applied to the autonomous field
+F + Gμ_k, so its order is that of the method as an integrator. The scheme is not a map on the
+state space of the system: it is a one-step map of the augmented state X_k = (ξ_{k−1}, ξ_k),
+
+    (ξ_{k−1}, ξ_k) ↦ (ξ_k, ξ_{k+1}),   input μ_k,
+
+a :class:`TwoStepScheme` (a :class:`~fldisc.schemes.DiscreteSystem` over a carrier system on the
+doubled state). In the chart ψ = (Φ, Φ) it is explicit when β₂ = 0 (Adams–Bashforth), which is
+what :func:`fldisc.grizzle_test` needs.
+
+**The discrete feedback.** With ψ(ξ, μ) = Γ(ξ)μ + b(ξ) the new input that μ is at ξ, the
+right-hand side is h(A Σβ_j z_j + B Σβ_j ψ(ξ_j, μ_k)). The feedback that solves
+Σβ_j ψ(ξ_j, μ_k) = σv_k, σ = Σβ_j, i.e. μ_k = M⁻¹(σv_k − Σβ_j b(ξ_j)) with M = Σβ_jΓ(ξ_j) (for
+β₂ ≠ 0, ξ_{k+1} = Φ⁻¹(z_{k+1}) with z_{k+1} from the linear recursion), makes the closed loop
+the linear system Z_{k+1} = 𝔄Z_k + 𝔅v_k on Z_k = (z_{k−1}, z_k):
+
+    𝔄 = [[0, I], [P(−α₀I + hβ₀A), P(−α₁I + hβ₁A)]],   𝔅 = [[0], [σhPB]],   P = (α₂I − hβ₂A)⁻¹.
+
+M is invertible near the diagonal ξ_{k−1} = ξ_k (where it is σΓ(ξ_k)).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from .._sym import as_count, residual_is_zero
+from ..errors import (DimensionError, DomainError, InvalidInputError, NonFiniteError, SingularPointError)
+from ..numeric import compile_matrix
+from ..systems import ControlAffineSystem
+from ..verdict import Verdict
+from ._linear_side import ChainInput, identity_check, require_lifting, subs_vector, velocity
+from .base import DiscreteSystem, _suffixed, check_step, step_value
+
+#: The two-step methods by name: (α₀, α₁, α₂), (β₀, β₁, β₂) for the points (k−1, k, k+1).
+TWO_STEP_METHODS = {
+    "AB2": ((0, -1, 1), (sp.Rational(-1, 2), sp.Rational(3, 2), 0)),
+    "BDF2": ((sp.Rational(1, 3), sp.Rational(-4, 3), 1), (0, 0, sp.Rational(2, 3))),
+}
+
+#: The numeric certificate accepts a relative residual up to this.
+CERTIFICATE_TOL = 1e-12
+
+
+def _carrier(system: ControlAffineSystem, prev) -> ControlAffineSystem:
+    """The system whose states are (ξ_prev, ξ): ξ flows, ξ_prev is a memory (dξ_prev/dt = 0).
+    It only carries the symbols and the parameters of the augmented scheme."""
+    n, m = system.n, system.m
+    return ControlAffineSystem(x=tuple(prev) + system.x, f=sp.Matrix.vstack(sp.zeros(n, 1), sp.Matrix(system.f)),
+                               g=sp.Matrix.vstack(sp.zeros(n, m), sp.Matrix(system.g)), u=system.u,
+                               params=system.params, name=f"{system.name} with its previous state")
+
+
+class TwoStepScheme(DiscreteSystem):
+    """A linear two-step method in z = Φ(ξ), lifted back: a one-step map of the augmented state
+    X_k = (ξ_{k−1}, ξ_k) with input μ_k (see the module docstring).
+
+    Attributes (besides those of :class:`~fldisc.schemes.DiscreteSystem`, whose ``x`` are the 2n
+    augmented states and ``system`` the carrier): ``base`` (the system discretized),
+    ``lift`` (its linearization), ``method`` ("AB2", "BDF2"), ``alpha`` and ``beta`` (the
+    coefficients for k−1, k, k+1), ``linear_form`` = (𝔄, 𝔅) in the step symbol.
+    """
+
+    def __init__(self, base, lin, method, hs, hv, name):
+        self.base, self.lift, self.method = base, lin, method
+        (a0, a1, a2), (b0, b1, b2) = TWO_STEP_METHODS[method]
+        self.alpha, self.beta = (a0, a1, a2), (b0, b1, b2)
+        n, m = base.n, base.m
+        taken = base.symbol_names | {hs.name} | {s.name for s in lin.v + lin.z}
+        prev = _suffixed(base.x, "_prev", taken)
+        carrier = _carrier(base, prev)
+        xi, xp = sp.Matrix(base.x), sp.Matrix(prev)
+        V = velocity(lin)
+        phi = sp.Matrix(lin.phi)
+        x_next = _suffixed(carrier.x, "_next", carrier.symbol_names | taken)
+        c_next = sp.Matrix(x_next[n:])
+        at_prev = lambda e: subs_vector(e, base.x, prev)  # noqa: E731
+        at_next = lambda e: subs_vector(e, base.x, c_next)  # noqa: E731
+        right = hs * (b1 * V + b0 * at_prev(V))
+        known = a1 * phi + a0 * at_prev(phi)
+        residual = sp.Matrix.vstack(sp.Matrix(x_next[:n]) - xi,
+                                    a2 * at_next(phi) + known - right - hs * b2 * at_next(V))
+        self._chart = None
+        if b2 == 0:
+            self._chart = (sp.ImmutableMatrix(sp.Matrix.vstack(phi, (right - known) / a2)),
+                           sp.ImmutableMatrix(sp.Matrix.vstack(at_prev(phi), phi)))
+        self.linear_form = self._linear_form(lin, hs)
+        guess = sp.Matrix.vstack(xi, xi + hs * sp.Matrix(base.rhs))
+        self.n_base = n
+        self.prev = prev
+        super().__init__(carrier, hs, residual=residual, x_next=x_next, guess=guess, h_value=hv, name=name)
+
+    def _linear_form(self, lin, hs):
+        (a0, a1, a2), (b0, b1, b2) = self.alpha, self.beta
+        A, B = sp.Matrix(lin.A), sp.Matrix(lin.B)
+        n = A.rows
+        I = sp.eye(n)
+        P = (a2 * I - hs * b2 * A).inv()
+        top = sp.Matrix.hstack(sp.zeros(n), I)
+        bottom = sp.Matrix.hstack(P * (-a0 * I + hs * b0 * A), P * (-a1 * I + hs * b1 * A))
+        sigma = b0 + b1 + b2
+        frakA = sp.Matrix.vstack(top, bottom).applyfunc(sp.expand)
+        frakB = sp.Matrix.vstack(sp.zeros(n, B.cols), sigma * hs * P * B).applyfunc(sp.expand)
+        return sp.ImmutableMatrix(frakA), sp.ImmutableMatrix(frakB)
+
+    @property
+    def is_two_step(self) -> bool:
+        return True
+
+    @property
+    def chart_form(self):
+        """(Q, ψ) with ψ(X_{k+1}) = Q(X_k, μ_k), ψ = (Φ, Φ): for the explicit methods (β₂ = 0);
+        None for the implicit ones."""
+        return self._chart
+
+    @property
+    def sigma(self):
+        """σ = β₀ + β₁ + β₂."""
+        return sum(self.beta)
+
+    # --- numeric side ------------------------------------------------------------------------
+    @cached_property
+    def _chain(self) -> ChainInput:
+        return ChainInput(self.lift)
+
+    @cached_property
+    def _linear_fun(self):
+        A, B = self.linear_form
+        return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
+
+    def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
+        """(𝔄, 𝔅) as float arrays at the step ``h`` (default: the scheme's)."""
+        hv = self._h(h)
+        fa, fb = self._linear_fun
+        return fa((hv,)), fb((hv,))
+
+    def _split(self, X, owner):
+        X = np.asarray(X, dtype=float)
+        if X.shape != (2 * self.n_base,):
+            raise DimensionError(f"{self.name}: {owner}: the augmented state (ξ_(k−1), ξ_k) has shape "
+                                 f"{X.shape}, expected ({2 * self.n_base},)")
+        if not np.all(np.isfinite(X)):
+            raise NonFiniteError(f"{self.name}: {owner}: the augmented state {X.tolist()} is not finite")
+        return X[:self.n_base], X[self.n_base:]
+
+    def feedback(self, X, v, h=None, params=None) -> np.ndarray:
+        """μ_k with Σβ_jψ(ξ_j, μ_k) = σv_k: the input that makes Z_{k+1} = 𝔄Z_k + 𝔅v_k exactly.
+        For an implicit method ξ_{k+1} = Φ⁻¹(z_{k+1}) is found by Newton's method from ξ_k."""
+        prev, cur = self._split(X, "feedback")
+        v = np.asarray(v, dtype=float)
+        if v.shape != (self.m,) or not np.all(np.isfinite(v)):
+            raise DimensionError(f"{self.name}: feedback: v must be {self.m} finite numbers, got {v.tolist()}")
+        hv = self._h(h)
+        pv = self.system.param_values(params, self.name)
+        return self._feedback(prev, cur, v, hv, pv)
+
+    def _feedback(self, prev, cur, v, hv, pv) -> np.ndarray:
+        lin, ch, n = self.lift, self._chain, self.n_base
+        b0, b1, b2 = (float(b) for b in self.beta)
+        points = [(b0, prev), (b1, cur)]
+        if b2 != 0:
+            A, B = self.linear_matrices(hv)
+            Z = np.concatenate([lin._phi(prev, pv), lin._phi(cur, pv)])
+            nxt = lin._inverse((A @ Z + B @ v)[n:], cur, pv)
+            points.append((b2, nxt))
+        for _, p in points:
+            lin._check_regular(p, pv)
+        M = sum(b * ch.gamma(p, pv) for b, p in points if b != 0)
+        rhs = float(self.sigma) * v - sum(b * ch.drift(p, pv)[:, 0] for b, p in points if b != 0)
+        try:
+            return np.linalg.solve(M, rhs)
+        except np.linalg.LinAlgError:
+            raise SingularPointError(f"{self.name}: Σβ_jΓ(ξ_j) is singular at ξ_(k−1) = {prev.tolist()}, "
+                                     f"ξ_k = {cur.tolist()}: the augmented state is too far from the diagonal")
+
+    def paper_feedback(self, X, v, params=None) -> np.ndarray:
+        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, the continuous-time law at the current state."""
+        _, cur = self._split(X, "paper_feedback")
+        pv = self.system.param_values(params, self.name)
+        self.lift._check_regular(cur, pv)
+        return self.lift._feedback_fun(cur, np.asarray(v, float), pv)[:, 0]
+
+    def start(self, xi0, mu0, h=None, params=None) -> np.ndarray:
+        """The augmented initial state (ξ_{−1}, ξ_0): ξ_{−1} is one lifted Euler step backwards
+        from ξ_0 with μ_0 held, Φ(ξ_{−1}) = Φ(ξ_0) − hV(ξ_0, μ_0) (Newton on Φ from ξ_0). Its
+        error is O(h²), which keeps a method of order two of order two."""
+        lin, n = self.lift, self.n_base
+        xi0, mu0 = np.asarray(xi0, float), np.asarray(mu0, float)
+        if xi0.shape != (n,) or mu0.shape != (self.m,):
+            raise DimensionError(f"{self.name}: start: ξ_0 of shape {xi0.shape} and μ_0 of shape {mu0.shape}, "
+                                 f"expected ({n},) and ({self.m},)")
+        if not (np.all(np.isfinite(xi0)) and np.all(np.isfinite(mu0))):
+            raise NonFiniteError(f"{self.name}: start: ξ_0 = {xi0.tolist()}, μ_0 = {mu0.tolist()} is not finite")
+        hv = self._h(h)
+        pv = self.system.param_values(params, self.name)
+        lin._check_regular(xi0, pv)
+        z0 = lin._phi(xi0, pv)
+        back = z0 - hv * (np.array(lin.A, float) @ z0 + np.array(lin.B, float) @ self._chain.psi(xi0, mu0, pv))
+        return np.concatenate([lin._inverse(back, xi0, pv), xi0])
+
+    def on_current(self, controller):
+        """The controller ξ ↦ μ applied to the current state of the augmented state: a callable
+        X_k ↦ controller(ξ_k), for :func:`fldisc.simulate` (which then runs its honest loop)."""
+        if not callable(controller):
+            raise InvalidInputError(f"{self.name}: on_current needs a callable ξ ↦ μ, got {controller!r}")
+        n = self.n_base
+        return lambda X: controller(np.asarray(X, float)[n:])
+
+    def linear_law(self, K, params=None):
+        """v_k = Kz_k through this scheme's discrete feedback: a callable X_k ↦ μ_k under which the
+        closed loop is Z_{k+1} = (𝔄 + 𝔅[0 K])Z_k exactly."""
+        from ..simulation.laws import gain_array
+
+        K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
+        pv = self.system.param_values(params, self.name)
+        n, lin = self.n_base, self.lift
+
+        def law(X, h=None):
+            X = np.asarray(X, float)
+            return self._feedback(X[:n], X[n:], K @ lin._phi(X[n:], pv), self._h(h), pv)
+        return law
+
+    def current(self, x) -> np.ndarray:
+        """The ξ_k block of augmented states (the last axis of ``x``, or a Trajectory's ``x``)."""
+        x = getattr(x, "x", x)
+        return np.asarray(x)[..., self.n_base:]
+
+    def local_error(self, xi0, mu, hs, params=None, mu_rate=None) -> np.ndarray:
+        """‖ξ_1 − ξ(h)‖∞ for each h in ``hs``: one step with μ from exact states (ξ(−h), ξ_0),
+        against the flow from ξ_0 with μ held over [0, h] (:func:`fldisc.simulation.exact_step`).
+
+        ξ(−h) is the exact state one step back: by default with μ held on [−h, 0] too (ξ(−h) by
+        integrating backwards); with ``mu_rate`` = μ̇ the input of the previous step is
+        μ − hμ̇, as in a closed loop whose input changes by O(h) from step to step (the
+        zero-order hold then has a jump of hμ̇ at t = 0).
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> hs = 0.02 * 2.0 ** -np.arange(4)
+        >>> round(fd.simulation.observed_order(ab2.local_error(ex.x0, [1.0, -0.5], hs), hs))
+        3
+        """
+        from ..simulation.references import exact_step
+
+        xi0, mu = np.asarray(xi0, float), np.asarray(mu, float)
+        if xi0.shape != (self.n_base,) or mu.shape != (self.m,):
+            raise DimensionError(f"{self.name}: local_error: ξ_0 of shape {xi0.shape} and μ of shape {mu.shape}, "
+                                 f"expected ({self.n_base},) and ({self.m},)")
+        rate = np.zeros(self.m) if mu_rate is None else np.asarray(mu_rate, float)
+        if rate.shape != (self.m,) or not np.all(np.isfinite(rate)):
+            raise DimensionError(f"{self.name}: local_error: mu_rate must be {self.m} finite numbers")
+        out = []
+        for h in hs:
+            hv = step_value(h, f"{self.name}: local_error")
+            prev = exact_step(self.base, xi0, mu - hv * rate, -hv, params)
+            one = self.step(np.concatenate([prev, xi0]), mu, h=hv, params=params)[self.n_base:]
+            out.append(float(np.max(np.abs(one - exact_step(self.base, xi0, mu, hv, params)))))
+        return np.array(out)
+
+    # --- the certificate ---------------------------------------------------------------------
+    def certificate(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
+                    seed: int = 0, radius: float = 0.1, params=None) -> Verdict:
+        """Check that Z_{k+1} = 𝔄Z_k + 𝔅v_k, Z_k = (Φ(ξ_{k−1}), Φ(ξ_k)), under the discrete feedback.
+
+        Symbolic part (``feedback=None``): the identity V(ξ, μ) = AΦ + B(Γμ + b) (for a free μ),
+        and, in free symbols z_{k−1}, z_k, z_{k+1}, v, that the method's equation with
+        Σβ_jψ_j = σv is the bottom block of 𝔄Z + 𝔅v. Numeric part: at ``samples`` random
+        augmented states near (``at``, ``at``) (ξ_k within ``radius`` of ``at``, ξ_{k−1} within
+        ``radius``/10 of ξ_k) and random v, one step under the feedback (ours, ``"paper"`` for
+        μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, or a callable (X, v) → μ), compared with 𝔄Z_k + 𝔅v_k to 1e-12
+        (relative), at the step ``h_value`` (default: the scheme's, else 0.01).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> bool(ab2.certificate(at=ex.x0)), bool(ab2.certificate(at=ex.x0, feedback="paper"))
+        (True, False)
+        """
+        samples = as_count(samples, "samples", f"{self.name}: certificate")
+        hv = (self.h_value or 1e-2) if h_value is None else step_value(h_value, f"{self.name}: certificate")
+        pv = self.system.param_values(params, f"{self.name}: certificate")
+        if isinstance(radius, bool) or not (isinstance(radius, (int, float)) and 0 < radius < np.inf):
+            raise InvalidInputError(f"{self.name}: certificate radius must be a positive number, got {radius!r}")
+        lin, n = self.lift, self.n_base
+        if at is None:
+            center = np.zeros(n)
+        else:
+            center = np.asarray(at, dtype=float)
+            if center.shape != (n,):
+                raise DimensionError(f"{self.name}: certificate at has shape {center.shape}, expected ({n},)")
+            if not np.all(np.isfinite(center)):
+                raise NonFiniteError(f"{self.name}: certificate at = {center.tolist()} is not finite")
+        lin._check_regular(center, pv)
+        if feedback is None:
+            which, law = "the two-step feedback", lambda p, c, v: self._feedback(p, c, v, hv, pv)
+        elif isinstance(feedback, str) and feedback == "paper":
+            which, law = "the paper's μ = α̃(ξ_k) + β̃(ξ_k)v_k", lambda p, c, v: lin._feedback_fun(c, v, pv)[:, 0]
+        elif callable(feedback):
+            which, law = "the given feedback", lambda p, c, v: np.asarray(feedback(np.concatenate([p, c]), v), float)
+        else:
+            raise InvalidInputError(f"{self.name}: feedback must be None, 'paper' or a callable (X, v) → μ, "
+                                    f"got {feedback!r}")
+        steps = []
+        symbolic_ok = True
+        if feedback is None:
+            symbolic_ok, sym_steps = self._symbolic_certificate()
+            steps += sym_steps
+        A, B = self.linear_matrices(hv)
+        rng = np.random.default_rng(seed)
+        worst, worst_point, done = 0.0, None, 0
+        for _ in range(20 * samples):
+            if done == samples:
+                break
+            cur = center + radius * rng.standard_normal(n)
+            prev = cur + 0.1 * radius * rng.standard_normal(n)
+            v = rng.standard_normal(self.m)
+            try:
+                lin._check_regular(cur, pv)
+                lin._check_regular(prev, pv)
+                mu = law(prev, cur, v)
+                nxt = self._solve(np.concatenate([prev, cur]), mu, hv, pv)[:2 * n]
+            except (SingularPointError, DomainError):
+                continue
+            Z = np.concatenate([lin._phi(prev, pv), lin._phi(cur, pv)])
+            Zn = np.concatenate([lin._phi(nxt[:n], pv), lin._phi(nxt[n:], pv)])
+            err = float(np.max(np.abs(Zn - (A @ Z + B @ v))) / (1 + np.max(np.abs(Zn))))
+            done += 1
+            if err >= worst:
+                worst, worst_point = err, {"X": np.concatenate([prev, cur]), "v": v, "h": hv}
+        if done < samples:
+            raise SingularPointError(f"{self.name}: too few regular sample points near {center.tolist()} "
+                                     f"(radius {radius}); pass a smaller radius or another at=")
+        steps.append(("numeric: max relative |Z_(k+1) − (𝔄Z_k + 𝔅v_k)|", worst))
+        if symbolic_ok and worst <= CERTIFICATE_TOL:
+            how = "symbolically and " if feedback is None else ""
+            return Verdict(True, f"{self.name}: with {which}, Z_(k+1) = 𝔄Z_k + 𝔅v_k holds {how}numerically "
+                                 f"(max relative residual {worst:.1e} at {samples} augmented states near "
+                                 f"{np.round(center, 6).tolist()}, h = {hv:g})", steps=tuple(steps))
+        return Verdict(False, f"{self.name}: with {which}, Z_(k+1) ≠ 𝔄Z_k + 𝔅v_k (max relative residual "
+                              f"{worst:.1e})", witness=worst_point, steps=tuple(steps))
+
+    def _symbolic_certificate(self):
+        lin, hs = self.lift, self.h
+        ok1, r1 = identity_check(lin)
+        (a0, a1, a2), (b0, b1, b2) = self.alpha, self.beta
+        A, B = sp.Matrix(lin.A), sp.Matrix(lin.B)
+        n = A.rows
+        zp, zc, zn = (sp.Matrix(sp.symbols(f"{s}1:{n + 1}", real=True)) for s in ("zp", "zc", "zn"))
+        v = sp.Matrix(lin.v)
+        # the method with V_j = Az_j + Bψ_j and Σβ_jψ_j = σv, solved for z_{k+1}
+        method = a2 * zn + a1 * zc + a0 * zp - hs * (A * (b2 * zn + b1 * zc + b0 * zp) + self.sigma * B * v)
+        fA, fB = self.linear_form
+        pred = (sp.Matrix(fA) * sp.Matrix.vstack(zp, zc) + sp.Matrix(fB) * v)
+        ok2, r2 = residual_is_zero(pred[:n, :] - zc)
+        solved = sp.Matrix(method).subs(dict(zip(zn, pred[n:, :])), simultaneous=True)
+        ok3, r3 = residual_is_zero(solved)
+        steps = [("symbolic: V(ξ, μ) − (AΦ + B(Γμ + b))", r1),
+                 ("symbolic: the top block of 𝔄Z + 𝔅v is z_k", r2),
+                 ("symbolic: the method's equation at z_(k+1) = bottom block of 𝔄Z + 𝔅v", r3)]
+        return ok1 and ok2 and ok3, steps
+
+    def __repr__(self) -> str:
+        return f"TwoStepScheme({self.method}, {self.base.name!r}, n={self.n_base}, m={self.m})"
+
+
+def lifted_two_step(system: ControlAffineSystem, lin, method: str, h) -> TwoStepScheme:
+    """The linear two-step method ``method`` ("AB2": Adams–Bashforth, explicit; "BDF2": backward
+    differentiation, implicit) applied in z = Φ(ξ) to the field of the held input and lifted
+    back: a :class:`TwoStepScheme` on the augmented state (ξ_{k−1}, ξ_k).
+
+    For AB2: Φ(ξ_{k+1}) = Φ(ξ_k) + h(3/2·V(ξ_k, μ_k) − 1/2·V(ξ_{k−1}, μ_k)),
+    V(ξ, μ) = DΦ(ξ)(F(ξ) + G(ξ)μ).
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    lin : Linearization
+        A linearization of ``system`` (``linearize_by_outputs``).
+    method : {"AB2", "BDF2"}
+    h : positive sympy Symbol or positive number
+
+    Returns
+    -------
+    TwoStepScheme
+
+    Raises
+    ------
+    InvalidInputError
+        When ``system`` or ``lin`` is not of the right kind, ``lin`` is of another system, or
+        ``method`` is unknown.
+    StepSizeError, SymbolClashError
+        For a bad step.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+    >>> ab2.n, ab2.m, ab2.chart_form is not None
+    (10, 2, True)
+    >>> X0 = ab2.start(ex.x0, ex.controller(ex.x0))
+    >>> bool(np.allclose(X0[5:], ex.x0))
+    True
+    """
+    system, lin = require_lifting(system, lin, "lifted_two_step")
+    if not isinstance(method, str) or method not in TWO_STEP_METHODS:
+        raise InvalidInputError(f"lifted_two_step: method must be one of {tuple(TWO_STEP_METHODS)}, got {method!r}")
+    hs, hv = check_step(h, "lifted_two_step", system.symbol_names | {s.name for s in lin.v + lin.z})
+    name = f"lifted {method} scheme of {system.name}"
+    return TwoStepScheme(system, lin, method, hs, hv, name)
+
+
+__all__ = ["TWO_STEP_METHODS", "TwoStepScheme", "lifted_two_step"]
