@@ -2,7 +2,8 @@
 retraction and discretization map definitions, Proposition ``r_lift``).
 
 A discretization map R = (R¹, R²) satisfies (i) R(x, 0) = (x, x) and (ii) ∂R²/∂v − ∂R¹/∂v = id
-at v = 0 (Barbero Liñán & Martín de Diego 2022). On ℝⁿ, with v the fibre coordinate:
+at v = 0 (Barbero Liñán & Martín de Diego 2022). On ℝⁿ, with v the fibre coordinate (the velocity;
+the book writes it ẋ, keeping v for the new input of a linearizing feedback):
 
 ========== ============================ =====================================
 map        R(x, v)                      induced scheme of dx/dt = X(x)
@@ -193,7 +194,7 @@ def _fibre_jacobian(P: sp.Matrix, v: sp.Matrix, zero: dict) -> sp.Matrix:
 
 def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
     """Both axioms of a discretization map on ℝⁿ, decided symbolically on the images in the
-    chart ψ: (i) P^i(x, 0) = ψ(x) for i = 1, 2; (ii) Dψ(x)⁻¹(∂_v P² − ∂_v P¹)(x, 0) = I.
+    chart ψ: (i) P^i(x, 0) = ψ(x) for i = 1, 2; (ii) Dψ(x)⁻¹(∂_ẋ P² − ∂_ẋ P¹)(x, 0) = I.
 
     The witness of a failure is ``("axiom (i)", residual)`` or ``("axiom (ii)", residual)``.
 
@@ -228,7 +229,7 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
     D = _fibre_jacobian(P2, v, zero) - _fibre_jacobian(P1, v, zero)
     Dpsi = psi.jacobian(x)
     ok, res = residual_is_zero(D - Dpsi)
-    steps.append(("axiom (ii), (∂_v P² − ∂_v P¹) − Dψ at v = 0", res))
+    steps.append(("axiom (ii), (∂_ẋ P² − ∂_ẋ P¹) − Dψ at ẋ = 0", res))
     if not ok:
         return Verdict(False, f"{R.name}: axiom (ii) fails, T R² − T R¹ ≠ id at the zero section",
                        witness=("axiom (ii)", (Dpsi.inv() * D).applyfunc(sp.simplify)), steps=tuple(steps))

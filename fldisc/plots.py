@@ -100,9 +100,12 @@ def _panel(ax, results: Mapping, ref_slopes: Sequence[float], colors: dict) -> N
         fitted[label] = slope = observed_order(errors, hs)
         color = colors.setdefault(label, f"C{len(colors) % 10}")
         ax.loglog(hs, errors, "o-", color=color, ms=4, label=f"{label}: slope {slope:.2f}")
-    # A reference line h^p runs parallel to the curve whose slope is nearest p, a factor 3 above it.
+    # A reference line h^p runs parallel to the curve whose slope is nearest p, a factor 3 above it
+    # (and is left out of a panel where no curve has a slope within 1/2 of p).
     for p in ref_slopes:
         label = min(fitted, key=lambda k: abs(fitted[k] - p))
+        if len(ref_slopes) > 1 and abs(fitted[label] - p) > 0.5:
+            continue
         hs, errors = (np.asarray(a, float) for a in results[label])
         i = int(np.argmax(hs))
         ref = 3 * errors[i] * (hs / hs[i]) ** p

@@ -252,6 +252,8 @@ BAD = [
      E.InvalidInputError, "hs"),
     ("work_precision: repeats", lambda: fd.simulation.work_precision({"a": S_EX}, PAPER.x0, PAPER.controller, [0.1], 1.0,
                                                                      repeats=0), E.InvalidInputError, "repeats"),
+    ("scheme_family: not a linearization", lambda: fd.schemes.scheme_family(PAPER.extended, None, 0.1),
+     E.InvalidInputError, "scheme_family"),
     ("work_precision_plot: empty", lambda: fd.plots.work_precision_plot([]), E.InvalidInputError, "at least one"),
 ]
 
@@ -265,7 +267,8 @@ def test_bad_input(call, exc, text):
 
 # --- the docstring examples --------------------------------------------------------------------
 
-@pytest.mark.parametrize("module", ["fldisc.schemes.multistep", "fldisc.schemes.exact", "fldisc.systems_general",
+@pytest.mark.parametrize("module", ["fldisc.schemes.multistep", "fldisc.schemes.exact", "fldisc.schemes.family",
+                                    "fldisc.systems_general",
                                     "fldisc.simulation.cost", "fldisc.examples.nonaffine"])
 def test_doctests(module):
     import importlib

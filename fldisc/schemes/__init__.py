@@ -6,9 +6,10 @@ the exact discretization of the linear system (``exact``)."""
 from .base import (DiscreteSystem, check_step, euler_discretization, fl_discretization, induced_parts,
                    induced_scheme, linear_form, linear_form_numeric, step_value)
 from .exact import ExactScheme, exact_linear_form, lifted_exact
+from .family import FAMILY, scheme_family
 from .fl import FLScheme
 from .multistep import TWO_STEP_METHODS, TwoStepScheme, lifted_two_step
 
-__all__ = ["DiscreteSystem", "ExactScheme", "FLScheme", "TWO_STEP_METHODS", "TwoStepScheme", "check_step",
+__all__ = ["DiscreteSystem", "ExactScheme", "FAMILY", "FLScheme", "TWO_STEP_METHODS", "TwoStepScheme", "check_step",
            "euler_discretization", "exact_linear_form", "fl_discretization", "induced_parts", "induced_scheme",
-           "lifted_exact", "lifted_two_step", "linear_form", "linear_form_numeric", "step_value"]
+           "lifted_exact", "lifted_two_step", "linear_form", "linear_form_numeric", "scheme_family", "step_value"]

@@ -3,12 +3,12 @@ linear coordinates, written through the decoupling matrix.
 
 For a linearization (Φ, α̃, β̃) of dξ/dt = F(ξ) + G(ξ)μ with Brunovsky pair (A, B),
 
-    V(ξ, μ) := DΦ(ξ)(F(ξ) + G(ξ)μ) = AΦ(ξ) + B ψ(ξ, μ),    ψ(ξ, μ) = Γ(ξ)μ + b(ξ),
+    V(ξ, μ) := DΦ(ξ)(F(ξ) + G(ξ)μ) = AΦ(ξ) + B v̄(ξ, μ),    v̄(ξ, μ) = Γ(ξ)μ + b(ξ),
 
 where Γ = BᵀDΦ G is the decoupling matrix and b = BᵀDΦ F the top derivatives (L_F^{r_j} y_j):
 the rows of V that are not the end of a chain are the next coordinate of the chain, the others
-are the top derivatives of the outputs. ψ(ξ, μ) is "the new input v that μ is at ξ": the
-linearizing feedback μ = α̃(ξ) + β̃(ξ)v inverted, v = ψ(ξ, μ).
+are the top derivatives of the outputs. v̄(ξ, μ) is "the new input v that μ is at ξ": the
+linearizing feedback μ = α̃(ξ) + β̃(ξ)v inverted, v = v̄(ξ, μ).
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def identity_check(lin):
 
 
 class ChainInput:
-    """Γ(ξ) and b(ξ) compiled (numeric side of ψ(ξ, μ) = Γ(ξ)μ + b(ξ))."""
+    """Γ(ξ) and b(ξ) compiled (numeric side of v̄(ξ, μ) = Γ(ξ)μ + b(ξ))."""
 
     def __init__(self, lin):
         s = lin.system
@@ -65,7 +65,7 @@ class ChainInput:
         self.drift = compile_matrix(top_drift(lin), s.x, s.params)
 
     def psi(self, xi, mu, pv) -> np.ndarray:
-        """ψ(ξ, μ) = Γ(ξ)μ + b(ξ)."""
+        """v̄(ξ, μ) = Γ(ξ)μ + b(ξ)."""
         return self.gamma(xi, pv) @ np.asarray(mu, float) + self.drift(xi, pv)[:, 0]
 
 

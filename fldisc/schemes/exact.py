@@ -1,11 +1,11 @@
 """The exact discretization of the linear system in z, lifted back through Φ.
 
 For dz/dt = Az + Bv with v held over a step, z_{k+1} = e^{Ah}z_k + Γ_h B v_k with
-Γ_h = ∫₀ʰ e^{As} ds. Written as a control system in μ_k, with v_k = ψ(ξ_k, μ_k) the new input
-that μ_k is at ξ_k (the linearizing feedback μ = α̃(ξ) + β̃(ξ)v at ξ_k, inverted; see
-:mod:`fldisc.schemes._linear_side`), the lifted scheme is
+Γ_h = ∫₀ʰ e^{As} ds (the book writes A_h = e^{Ah}, B_h = Γ_h B). Written as a control system in
+μ_k, with v_k = v̄(ξ_k, μ_k) the new input that μ_k is at ξ_k (the linearizing feedback
+μ = α̃(ξ) + β̃(ξ)v at ξ_k, inverted; see :mod:`fldisc.schemes._linear_side`), the lifted scheme is
 
-    Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B ψ(ξ_k, μ_k),
+    Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B v̄(ξ_k, μ_k),
 
 explicit in the chart Φ. Under μ_k = α̃(ξ_k) + β̃(ξ_k)v_k it is the exact flow of the closed loop
 with *v* held over the step, i.e. with μ(t) = α̃(ξ(t)) + β̃(ξ(t))v_k varying inside it. A
@@ -58,7 +58,7 @@ def exact_linear_form(A, B, h) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
 
 
 class ExactScheme(DiscreteSystem):
-    """Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B ψ(ξ_k, μ_k) (see the module docstring).
+    """Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B v̄(ξ_k, μ_k) (see the module docstring).
 
     Extra attributes: ``linearization``, ``linear_form`` = (e^{Ah}, Γ_h B) in the step symbol,
     ``image_form`` (the right-hand side, an expression in (ξ_k, μ_k)). The discrete linearizing
@@ -116,7 +116,7 @@ class ExactScheme(DiscreteSystem):
                     radius: float = 0.1, params=None) -> Verdict:
         """Check that z_{k+1} = e^{Ah}z_k + Γ_h B v_k under μ_k = α̃(ξ_k) + β̃(ξ_k)v_k.
 
-        Symbolic: ψ(ξ, α̃ + β̃v) − v ≡ 0 and V(ξ, μ) = AΦ + Bψ(ξ, μ). Numeric: at ``samples``
+        Symbolic: v̄(ξ, α̃ + β̃v) − v ≡ 0 and V(ξ, μ) = AΦ + Bv̄(ξ, μ). Numeric: at ``samples``
         random regular points within ``radius`` of ``at`` and random v, one step (Newton on Φ)
         compared with e^{Ah}Φ(ξ_k) + Γ_h B v_k to 1e-12 (relative).
 
@@ -142,7 +142,7 @@ class ExactScheme(DiscreteSystem):
         ok1, r1 = identity_check(lin)
         psi = sp.Matrix(lin.decoupling_matrix) * sp.Matrix(lin.feedback) + top_drift(lin)
         ok2, r2 = residual_is_zero(psi - sp.Matrix(lin.v))
-        steps = [("symbolic: V(ξ, μ) − (AΦ + B(Γμ + b))", r1), ("symbolic: ψ(ξ, α̃ + β̃v) − v", r2)]
+        steps = [("symbolic: V(ξ, μ) − (AΦ + B(Γμ + b))", r1), ("symbolic: v̄(ξ, α̃ + β̃v) − v", r2)]
         Ad, Bd = self.linear_matrices(hv)
         rng = np.random.default_rng(seed)
         worst, worst_point, done = 0.0, None, 0
@@ -180,7 +180,7 @@ class ExactScheme(DiscreteSystem):
 
 def lifted_exact(system: ControlAffineSystem, lin, h) -> ExactScheme:
     """The exact discretization of dz/dt = Az + Bv (v held) lifted through Φ, as a control system
-    in μ: Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B ψ(ξ_k, μ_k) (an :class:`ExactScheme`).
+    in μ: Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B v̄(ξ_k, μ_k) (an :class:`ExactScheme`).
 
     Parameters
     ----------

@@ -17,9 +17,9 @@ a :class:`TwoStepScheme` (a :class:`~fldisc.schemes.DiscreteSystem` over a carri
 doubled state). In the chart ψ = (Φ, Φ) it is explicit when β₂ = 0 (Adams–Bashforth), which is
 what :func:`fldisc.grizzle_test` needs.
 
-**The discrete feedback.** With ψ(ξ, μ) = Γ(ξ)μ + b(ξ) the new input that μ is at ξ, the
-right-hand side is h(A Σβ_j z_j + B Σβ_j ψ(ξ_j, μ_k)). The feedback that solves
-Σβ_j ψ(ξ_j, μ_k) = σv_k, σ = Σβ_j, i.e. μ_k = M⁻¹(σv_k − Σβ_j b(ξ_j)) with M = Σβ_jΓ(ξ_j) (for
+**The discrete feedback.** With v̄(ξ, μ) = Γ(ξ)μ + b(ξ) the new input that μ is at ξ, the
+right-hand side is h(A Σβ_j z_j + B Σβ_j v̄(ξ_j, μ_k)). The feedback that solves
+Σβ_j v̄(ξ_j, μ_k) = σv_k, σ = Σβ_j, i.e. μ_k = M⁻¹(σv_k − Σβ_j b(ξ_j)) with M = Σβ_jΓ(ξ_j) (for
 β₂ ≠ 0, ξ_{k+1} = Φ⁻¹(z_{k+1}) with z_{k+1} from the linear recursion), makes the closed loop
 the linear system Z_{k+1} = 𝔄Z_k + 𝔅v_k on Z_k = (z_{k−1}, z_k):
 
@@ -155,15 +155,20 @@ class TwoStepScheme(DiscreteSystem):
         return X[:self.n_base], X[self.n_base:]
 
     def feedback(self, X, v, h=None, params=None) -> np.ndarray:
-        """μ_k with Σβ_jψ(ξ_j, μ_k) = σv_k: the input that makes Z_{k+1} = 𝔄Z_k + 𝔅v_k exactly.
+        """μ_k with Σβ_j v̄(ξ_j, μ_k) = σv_k: the input that makes Z_{k+1} = 𝔄Z_k + 𝔅v_k exactly.
         For an implicit method ξ_{k+1} = Φ⁻¹(z_{k+1}) is found by Newton's method from ξ_k."""
         prev, cur = self._split(X, "feedback")
         v = np.asarray(v, dtype=float)
         if v.shape != (self.m,) or not np.all(np.isfinite(v)):
             raise DimensionError(f"{self.name}: feedback: v must be {self.m} finite numbers, got {v.tolist()}")
-        hv = self._h(h)
+        hv = self._h(h) if self.is_implicit or h is not None else None
         pv = self.system.param_values(params, self.name)
         return self._feedback(prev, cur, v, hv, pv)
+
+    @property
+    def is_implicit(self) -> bool:
+        """Whether the method samples the field at ξ_{k+1} (β₂ ≠ 0, e.g. BDF2)."""
+        return self.beta[2] != 0
 
     def _feedback(self, prev, cur, v, hv, pv) -> np.ndarray:
         lin, ch, n = self.lift, self._chain, self.n_base
@@ -217,18 +222,20 @@ class TwoStepScheme(DiscreteSystem):
         n = self.n_base
         return lambda X: controller(np.asarray(X, float)[n:])
 
-    def linear_law(self, K, params=None):
+    def linear_law(self, K, h=None, params=None):
         """v_k = Kz_k through this scheme's discrete feedback: a callable X_k ↦ μ_k under which the
-        closed loop is Z_{k+1} = (𝔄 + 𝔅[0 K])Z_k exactly."""
+        closed loop is Z_{k+1} = (𝔄 + 𝔅[0 K])Z_k exactly. An implicit method needs the numeric
+        step ``h`` of the loop (default: the scheme's)."""
         from ..simulation.laws import gain_array
 
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
         pv = self.system.param_values(params, self.name)
+        hv = self._h(h) if self.is_implicit or h is not None else None
         n, lin = self.n_base, self.lift
 
-        def law(X, h=None):
+        def law(X):
             X = np.asarray(X, float)
-            return self._feedback(X[:n], X[n:], K @ lin._phi(X[n:], pv), self._h(h), pv)
+            return self._feedback(X[:n], X[n:], K @ lin._phi(X[n:], pv), hv, pv)
         return law
 
     def current(self, x) -> np.ndarray:
@@ -278,7 +285,7 @@ class TwoStepScheme(DiscreteSystem):
 
         Symbolic part (``feedback=None``): the identity V(ξ, μ) = AΦ + B(Γμ + b) (for a free μ),
         and, in free symbols z_{k−1}, z_k, z_{k+1}, v, that the method's equation with
-        Σβ_jψ_j = σv is the bottom block of 𝔄Z + 𝔅v. Numeric part: at ``samples`` random
+        Σβ_j v̄_j = σv is the bottom block of 𝔄Z + 𝔅v. Numeric part: at ``samples`` random
         augmented states near (``at``, ``at``) (ξ_k within ``radius`` of ``at``, ξ_{k−1} within
         ``radius``/10 of ξ_k) and random v, one step under the feedback (ours, ``"paper"`` for
         μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, or a callable (X, v) → μ), compared with 𝔄Z_k + 𝔅v_k to 1e-12
@@ -363,7 +370,7 @@ class TwoStepScheme(DiscreteSystem):
         n = A.rows
         zp, zc, zn = (sp.Matrix(sp.symbols(f"{s}1:{n + 1}", real=True)) for s in ("zp", "zc", "zn"))
         v = sp.Matrix(lin.v)
-        # the method with V_j = Az_j + Bψ_j and Σβ_jψ_j = σv, solved for z_{k+1}
+        # the method with V_j = Az_j + Bv̄_j and Σβ_j v̄_j = σv, solved for z_{k+1}
         method = a2 * zn + a1 * zc + a0 * zp - hs * (A * (b2 * zn + b1 * zc + b0 * zp) + self.sigma * B * v)
         fA, fB = self.linear_form
         pred = (sp.Matrix(fA) * sp.Matrix.vstack(zp, zc) + sp.Matrix(fB) * v)
