@@ -31,10 +31,26 @@ class NonlinearSystem(Frozen):
 
     Parameters
     ----------
-    x, u : sequences of sympy Symbols (states, inputs), disjoint.
-    F : column of n expressions in x, u (and ``params``).
-    params : physical constants (as for :class:`~fldisc.systems.ControlAffineSystem`).
-    name : used in messages.
+    x, u : sequences of sympy Symbols
+        States and inputs, disjoint.
+    F : column of n sympy expressions
+        The right-hand side, in x, u (and ``params``).
+    params : sequence of sympy Symbols, optional
+        Physical constants (as for :class:`~fldisc.systems.ControlAffineSystem`).
+    name : str, optional
+        Used in messages.
+
+    Attributes
+    ----------
+    x, u, params : tuples of sympy Symbols
+    F : sympy ImmutableMatrix (n×1)
+    name : str
+
+    Raises
+    ------
+    NotSympyError, ForeignSymbolError, DimensionError, InvalidInputError
+        For symbols that are not sympy Symbols, expressions in other symbols, shapes that do not
+        match, no state or no input, a symbol used twice, a name that is not a string.
 
     Examples
     --------
@@ -65,10 +81,12 @@ class NonlinearSystem(Frozen):
 
     @property
     def n(self) -> int:
+        """Number of states."""
         return len(self.x)
 
     @property
     def m(self) -> int:
+        """Number of inputs."""
         return len(self.u)
 
     @property
@@ -83,10 +101,34 @@ class NonlinearSystem(Frozen):
 
     @cached_property
     def symbol_names(self) -> set[str]:
+        """The names of every state, input and parameter symbol."""
         return {s.name for s in self.x + self.u + self.params}
 
     def param_values(self, params, owner: str | None = None) -> tuple[float, ...]:
-        """The values of ``self.params`` from a mapping {symbol or name: number}, in order."""
+        """The values of ``self.params`` from a mapping {symbol or name: number}, in order.
+
+        Parameters
+        ----------
+        params : mapping or None
+            {symbol or its name: number} for every parameter (None when there are none).
+        owner : str, optional
+            Named in the error message (default: the system's name).
+
+        Returns
+        -------
+        tuple of float
+
+        Raises
+        ------
+        ParameterError
+            A missing, unknown or non-finite value.
+
+        Examples
+        --------
+        >>> from fldisc.examples.nonaffine import hovering_rotor
+        >>> hovering_rotor().system.param_values({"m": 1, "c": 2, "b": 0.5, "g": 9.81})
+        (1.0, 2.0, 0.5, 9.81)
+        """
         return param_values(self.params, params, owner or self.name)
 
     def __repr__(self) -> str:
@@ -95,7 +137,35 @@ class NonlinearSystem(Frozen):
 
 class InputExtension(ControlAffineSystem):
     """dx/dt = F(x, u), du/dt = ν: the input extension of a :class:`NonlinearSystem`, a
-    control-affine system on (x, u) with input ν. ``base`` is the original system."""
+    control-affine system on (x, u) with input ν.
+
+    Parameters
+    ----------
+    base : NonlinearSystem
+    nu : sequence of m sympy Symbols, optional
+        The new inputs (default: fresh symbols nu1, …).
+    name : str, optional
+
+    Attributes
+    ----------
+    base : NonlinearSystem
+        The original system; the other attributes are those of a
+        :class:`~fldisc.systems.ControlAffineSystem` with states ``base.x + base.u``.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``base`` is not a NonlinearSystem or ``nu`` clashes with its symbols.
+    DimensionError
+        When ``nu`` does not have m symbols.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> x, u = sp.symbols("x u", real=True)
+    >>> fd.InputExtension(fd.NonlinearSystem([x], [sp.sin(u)], [u])).rhs.T
+    Matrix([[sin(u), nu1]])
+    """
 
     def __init__(self, base: NonlinearSystem, nu=None, name: str | None = None):
         if not isinstance(base, NonlinearSystem):
@@ -118,7 +188,21 @@ class InputExtension(ControlAffineSystem):
 def input_extension(system: NonlinearSystem, nu=None, name: str | None = None) -> InputExtension:
     """The input extension dx/dt = F(x, u), du/dt = ν of ``system`` (control-affine in ν).
 
-    ``nu`` names the new inputs (default: fresh symbols nu1, …).
+    Parameters
+    ----------
+    system : NonlinearSystem
+    nu : sequence of m sympy Symbols, optional
+        The new inputs (default: fresh symbols nu1, …).
+    name : str, optional
+
+    Returns
+    -------
+    InputExtension
+
+    Raises
+    ------
+    InvalidInputError, DimensionError
+        As :class:`InputExtension`.
 
     Examples
     --------

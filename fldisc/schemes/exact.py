@@ -36,6 +36,23 @@ CERTIFICATE_TOL = 1e-12
 def exact_linear_form(A, B, h) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
     """(e^{Ah}, Γ_h B) with Γ_h = ∫₀ʰ e^{As} ds, for a nilpotent A (finite sums in h).
 
+    Parameters
+    ----------
+    A : n×n matrix
+        Nilpotent (a Brunovsky matrix).
+    B : n×m matrix
+    h : sympy expression or number
+        The step.
+
+    Returns
+    -------
+    (sympy ImmutableMatrix, sympy ImmutableMatrix)
+
+    Raises
+    ------
+    InvalidInputError
+        When A is not nilpotent.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -58,11 +75,35 @@ def exact_linear_form(A, B, h) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
 
 
 class ExactScheme(DiscreteSystem):
-    """Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B v̄(ξ_k, μ_k) (see the module docstring).
+    """Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B v̄(ξ_k, μ_k) (see the module docstring). Built by
+    :func:`lifted_exact`.
 
-    Extra attributes: ``linearization``, ``linear_form`` = (e^{Ah}, Γ_h B) in the step symbol,
-    ``image_form`` (the right-hand side, an expression in (ξ_k, μ_k)). The discrete linearizing
-    feedback is :meth:`feedback`, μ_k = α̃(ξ_k) + β̃(ξ_k)v_k.
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    lin : Linearization of ``system``
+    hs : sympy Symbol
+        The step symbol.
+    hv : float or None
+        The numeric step.
+    name : str
+
+    Attributes
+    ----------
+    linearization : Linearization
+    linear_form : (sympy ImmutableMatrix, sympy ImmutableMatrix)
+        (e^{Ah}, Γ_h B) in the step symbol.
+
+    The other attributes are those of :class:`~fldisc.schemes.DiscreteSystem`; ``image_form`` is
+    the right-hand side, an expression in (ξ_k, μ_k). The discrete linearizing feedback is
+    :meth:`feedback`, μ_k = α̃(ξ_k) + β̃(ξ_k)v_k.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01).image_form.shape
+    (5, 1)
     """
 
     def __init__(self, system, lin, hs, hv, name):
@@ -94,13 +135,58 @@ class ExactScheme(DiscreteSystem):
         return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
 
     def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
-        """(e^{Ah}, Γ_h B) as float arrays at the step ``h`` (default: the scheme's)."""
+        """(e^{Ah}, Γ_h B) as float arrays at the step ``h``.
+
+        Parameters
+        ----------
+        h : float, optional
+            The step (default: the scheme's numeric step).
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> s = fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01)
+        >>> Ad, Bd = s.linear_matrices()
+        >>> bool(np.isclose(Ad[0, 2], 0.01**2 / 2)), bool(np.isclose(Bd[0, 0], 0.01**3 / 6))
+        (True, True)
+        """
         fa, fb = self._linear_fun
         hv = self._h(h)
         return fa((hv,)), fb((hv,))
 
     def feedback(self, xi, v, h=None, params=None) -> np.ndarray:
-        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k (the same at every h)."""
+        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k (the same at every h).
+
+        Parameters
+        ----------
+        xi : array-like, (n,)
+        v : array-like, (m,)
+        h : float, optional
+            Not used (the feedback does not depend on the step).
+        params : mapping, optional
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            For ξ or v of the wrong shape or not finite.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> s = fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01)
+        >>> bool(np.allclose(s.feedback(ex.x0, [0.0, 0.0]), 0))      # ξ_0 has w = 0, so μ = 0 there
+        True
+        """
         xi, v = np.asarray(xi, float), np.asarray(v, float)
         if xi.shape != (self.n,) or v.shape != (self.m,):
             raise DimensionError(f"{self.name}: ξ of shape {xi.shape} and v of shape {v.shape}, expected "
@@ -119,6 +205,30 @@ class ExactScheme(DiscreteSystem):
         Symbolic: v̄(ξ, α̃ + β̃v) − v ≡ 0 and V(ξ, μ) = AΦ + Bv̄(ξ, μ). Numeric: at ``samples``
         random regular points within ``radius`` of ``at`` and random v, one step (Newton on Φ)
         compared with e^{Ah}Φ(ξ_k) + Γ_h B v_k to 1e-12 (relative).
+
+        Parameters
+        ----------
+        at : array-like, (n,), optional
+            The centre of the samples (default: the origin).
+        samples : int
+        h_value : float, optional
+            The step (default: the scheme's, else 0.01).
+        seed : int
+        radius : float
+        params : mapping, optional
+
+        Returns
+        -------
+        Verdict
+
+        Raises
+        ------
+        InvalidInputError
+            For a bad ``radius`` or ``samples``.
+        DimensionError, NonFiniteError
+            For a bad ``at``.
+        SingularPointError
+            When ``at`` is singular or too few regular sample points are found.
 
         Examples
         --------
@@ -187,6 +297,10 @@ def lifted_exact(system: ControlAffineSystem, lin, h) -> ExactScheme:
     system : ControlAffineSystem
     lin : Linearization of ``system``
     h : positive sympy Symbol or positive number
+
+    Returns
+    -------
+    ExactScheme
 
     Raises
     ------

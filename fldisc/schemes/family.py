@@ -19,6 +19,22 @@ def scheme_family(system, lin, h) -> dict:
     augmented state) and the lifted exact discretization (:func:`~fldisc.schemes.lifted_exact`),
     all with the step ``h`` (a positive symbol or number).
 
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    lin : Linearization of ``system``
+    h : positive sympy Symbol or positive number
+
+    Returns
+    -------
+    dict
+        {label: DiscreteSystem}, in the order of :data:`FAMILY`.
+
+    Raises
+    ------
+    InvalidInputError, StepSizeError
+        As the constructors it calls.
+
     Examples
     --------
     >>> import fldisc as fd

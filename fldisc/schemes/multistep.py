@@ -64,12 +64,45 @@ def _carrier(system: ControlAffineSystem, prev) -> ControlAffineSystem:
 
 class TwoStepScheme(DiscreteSystem):
     """A linear two-step method in z = Φ(ξ), lifted back: a one-step map of the augmented state
-    X_k = (ξ_{k−1}, ξ_k) with input μ_k (see the module docstring).
+    X_k = (ξ_{k−1}, ξ_k) with input μ_k (see the module docstring). Built by
+    :func:`lifted_two_step`.
 
-    Attributes (besides those of :class:`~fldisc.schemes.DiscreteSystem`, whose ``x`` are the 2n
-    augmented states and ``system`` the carrier): ``base`` (the system discretized),
-    ``lift`` (its linearization), ``method`` ("AB2", "BDF2"), ``alpha`` and ``beta`` (the
-    coefficients for k−1, k, k+1), ``linear_form`` = (𝔄, 𝔅) in the step symbol.
+    Parameters
+    ----------
+    base : ControlAffineSystem
+        The system discretized.
+    lin : Linearization
+        Its linearization.
+    method : {"AB2", "BDF2"}
+    hs : sympy Symbol
+        The step symbol.
+    hv : float or None
+        The numeric step.
+    name : str
+
+    Attributes
+    ----------
+    base, lift : the system and its linearization
+    method : str
+    alpha, beta : tuples
+        The coefficients (α₀, α₁, α₂), (β₀, β₁, β₂) for the points k−1, k, k+1.
+    linear_form : (sympy ImmutableMatrix, sympy ImmutableMatrix)
+        (𝔄, 𝔅) in the step symbol.
+    n_base : int
+        n, the dimension of the system; the scheme's own ``n`` is 2n.
+    prev : tuple of sympy Symbols
+        The symbols of ξ_{k−1} (the first n of ``x``).
+
+    The other attributes are those of :class:`~fldisc.schemes.DiscreteSystem`: ``x`` are the 2n
+    augmented states and ``system`` the carrier system on them.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> bdf2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "BDF2", 0.01)
+    >>> bdf2.method, bdf2.n, bdf2.n_base, bdf2.is_implicit
+    ('BDF2', 10, 5, True)
     """
 
     def __init__(self, base, lin, method, hs, hv, name):
@@ -116,6 +149,7 @@ class TwoStepScheme(DiscreteSystem):
 
     @property
     def is_two_step(self) -> bool:
+        """True: the state is the augmented (ξ_{k−1}, ξ_k) (simulation helpers test for it)."""
         return True
 
     @property
@@ -140,7 +174,27 @@ class TwoStepScheme(DiscreteSystem):
         return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
 
     def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
-        """(𝔄, 𝔅) as float arrays at the step ``h`` (default: the scheme's)."""
+        """(𝔄, 𝔅) as float arrays at the step ``h``.
+
+        Parameters
+        ----------
+        h : float, optional
+            The step (default: the scheme's numeric step).
+
+        Returns
+        -------
+        (numpy.ndarray, numpy.ndarray)
+            𝔄 of shape (2n, 2n) and 𝔅 of shape (2n, m).
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> A, B = ab2.linear_matrices()
+        >>> A.shape, B.shape, float(B[7, 0])
+        ((10, 10), (10, 2), 0.01)
+        """
         hv = self._h(h)
         fa, fb = self._linear_fun
         return fa((hv,)), fb((hv,))
@@ -156,7 +210,40 @@ class TwoStepScheme(DiscreteSystem):
 
     def feedback(self, X, v, h=None, params=None) -> np.ndarray:
         """μ_k with Σβ_j v̄(ξ_j, μ_k) = σv_k: the input that makes Z_{k+1} = 𝔄Z_k + 𝔅v_k exactly.
-        For an implicit method ξ_{k+1} = Φ⁻¹(z_{k+1}) is found by Newton's method from ξ_k."""
+
+        For an implicit method ξ_{k+1} = Φ⁻¹(z_{k+1}) is found by Newton's method from ξ_k.
+
+        Parameters
+        ----------
+        X : array-like, (2n,)
+            The augmented state (ξ_{k−1}, ξ_k).
+        v : array-like, (m,)
+            The new input.
+        h : float, optional
+            The step (needed by an implicit method; default: the scheme's).
+        params : mapping, optional
+            Parameter values.
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            For X or v of the wrong shape or not finite.
+        SingularPointError
+            When a point is on the singular set, or Σβ_jΓ(ξ_j) is singular (X far from the diagonal).
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> X, v = np.r_[ex.x0, ex.x0], [0.5, -1.0]       # on the diagonal it is the law at ξ_k
+        >>> bool(np.allclose(ab2.feedback(X, v), ab2.paper_feedback(X, v)))
+        True
+        """
         prev, cur = self._split(X, "feedback")
         v = np.asarray(v, dtype=float)
         if v.shape != (self.m,) or not np.all(np.isfinite(v)):
@@ -190,16 +277,66 @@ class TwoStepScheme(DiscreteSystem):
                                      f"ξ_k = {cur.tolist()}: the augmented state is too far from the diagonal")
 
     def paper_feedback(self, X, v, params=None) -> np.ndarray:
-        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, the continuous-time law at the current state."""
+        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, the continuous-time law at the current state (not exact for a
+        two-step scheme: see :meth:`certificate` with ``feedback="paper"``).
+
+        Parameters
+        ----------
+        X : array-like, (2n,)
+        v : array-like, (m,)
+        params : mapping, optional
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> ab2.paper_feedback(np.r_[ex.x0, ex.x0], [0.0, 0.0]).shape
+        (2,)
+        """
         _, cur = self._split(X, "paper_feedback")
         pv = self.system.param_values(params, self.name)
         self.lift._check_regular(cur, pv)
         return self.lift._feedback_fun(cur, np.asarray(v, float), pv)[:, 0]
 
     def start(self, xi0, mu0, h=None, params=None) -> np.ndarray:
-        """The augmented initial state (ξ_{−1}, ξ_0): ξ_{−1} is one lifted Euler step backwards
-        from ξ_0 with μ_0 held, Φ(ξ_{−1}) = Φ(ξ_0) − hV(ξ_0, μ_0) (Newton on Φ from ξ_0). Its
-        error is O(h²), which keeps a method of order two of order two."""
+        """The augmented initial state (ξ_{−1}, ξ_0).
+
+        ξ_{−1} is one lifted Euler step backwards from ξ_0 with μ_0 held,
+        Φ(ξ_{−1}) = Φ(ξ_0) − hV(ξ_0, μ_0) (Newton on Φ from ξ_0). Its error is O(h²), which keeps a
+        method of order two of order two.
+
+        Parameters
+        ----------
+        xi0 : array-like, (n,)
+        mu0 : array-like, (m,)
+            The input of the first step (e.g. the controller at ξ_0).
+        h : float, optional
+            The step of the run (default: the scheme's).
+        params : mapping, optional
+
+        Returns
+        -------
+        numpy.ndarray, (2n,)
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            For ξ_0 or μ_0 of the wrong shape or not finite.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> X0 = ab2.start(ex.x0, ex.controller(ex.x0))
+        >>> X0.shape, bool(np.allclose(X0[5:], ex.x0))
+        ((10,), True)
+        """
         lin, n = self.lift, self.n_base
         xi0, mu0 = np.asarray(xi0, float), np.asarray(mu0, float)
         if xi0.shape != (n,) or mu0.shape != (self.m,):
@@ -215,17 +352,62 @@ class TwoStepScheme(DiscreteSystem):
         return np.concatenate([lin._inverse(back, xi0, pv), xi0])
 
     def on_current(self, controller):
-        """The controller ξ ↦ μ applied to the current state of the augmented state: a callable
-        X_k ↦ controller(ξ_k), for :func:`fldisc.simulate` (which then runs its honest loop)."""
+        """The controller ξ ↦ μ applied to the current state of the augmented state.
+
+        Parameters
+        ----------
+        controller : callable ξ ↦ μ
+            E.g. an Example's ``controller``.
+
+        Returns
+        -------
+        callable X_k ↦ controller(ξ_k)
+            For :func:`fldisc.simulate`, which then runs its honest loop.
+
+        Raises
+        ------
+        InvalidInputError
+            When ``controller`` is not callable.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> X0 = ab2.start(ex.x0, ex.controller(ex.x0))
+        >>> fd.simulate(ab2, X0, ab2.on_current(ex.controller), T=0.05).x.shape
+        (6, 10)
+        """
         if not callable(controller):
             raise InvalidInputError(f"{self.name}: on_current needs a callable ξ ↦ μ, got {controller!r}")
         n = self.n_base
         return lambda X: controller(np.asarray(X, float)[n:])
 
     def linear_law(self, K, h=None, params=None):
-        """v_k = Kz_k through this scheme's discrete feedback: a callable X_k ↦ μ_k under which the
-        closed loop is Z_{k+1} = (𝔄 + 𝔅[0 K])Z_k exactly. An implicit method needs the numeric
-        step ``h`` of the loop (default: the scheme's)."""
+        """v_k = Kz_k through this scheme's discrete feedback.
+
+        Parameters
+        ----------
+        K : array-like, (m, n)
+            The gain.
+        h : float, optional
+            The step of the loop (an implicit method needs it; default: the scheme's).
+        params : mapping, optional
+
+        Returns
+        -------
+        callable X_k ↦ μ_k
+            Under it the closed loop is Z_{k+1} = (𝔄 + 𝔅[0 K])Z_k exactly.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> law = ab2.linear_law(ex.controller.gain)
+        >>> law(ab2.start(ex.x0, ex.controller(ex.x0))).shape
+        (2,)
+        """
         from ..simulation.laws import gain_array
 
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
@@ -239,7 +421,25 @@ class TwoStepScheme(DiscreteSystem):
         return law
 
     def current(self, x) -> np.ndarray:
-        """The ξ_k block of augmented states (the last axis of ``x``, or a Trajectory's ``x``)."""
+        """The ξ_k block of augmented states.
+
+        Parameters
+        ----------
+        x : array-like (…, 2n) or Trajectory
+            Augmented states (the last axis), or a Trajectory of this scheme.
+
+        Returns
+        -------
+        numpy.ndarray (…, n)
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
+        >>> ab2.current(np.arange(10.0)).tolist()
+        [5.0, 6.0, 7.0, 8.0, 9.0]
+        """
         x = getattr(x, "x", x)
         return np.asarray(x)[..., self.n_base:]
 
@@ -251,6 +451,29 @@ class TwoStepScheme(DiscreteSystem):
         integrating backwards); with ``mu_rate`` = μ̇ the input of the previous step is
         μ − hμ̇, as in a closed loop whose input changes by O(h) from step to step (the
         zero-order hold then has a jump of hμ̇ at t = 0).
+
+        Parameters
+        ----------
+        xi0 : array-like, (n,)
+        mu : array-like, (m,)
+            The input held over [0, h].
+        hs : sequence of float
+            The step sizes.
+        params : mapping, optional
+        mu_rate : array-like, (m,), optional
+            μ̇: the previous step's input is μ − hμ̇ (default 0).
+
+        Returns
+        -------
+        numpy.ndarray
+            One max-norm error per step size.
+
+        Raises
+        ------
+        DimensionError
+            For ξ_0, μ or ``mu_rate`` of the wrong shape.
+        StepSizeError
+            For a step that is not a positive number.
 
         Examples
         --------
@@ -290,6 +513,31 @@ class TwoStepScheme(DiscreteSystem):
         ``radius``/10 of ξ_k) and random v, one step under the feedback (ours, ``"paper"`` for
         μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, or a callable (X, v) → μ), compared with 𝔄Z_k + 𝔅v_k to 1e-12
         (relative), at the step ``h_value`` (default: the scheme's, else 0.01).
+
+        Parameters
+        ----------
+        at : array-like, (n,), optional
+            The centre of the samples (default: the origin).
+        feedback : None, "paper" or callable (X, v) → μ
+        samples : int
+        h_value : float, optional
+        seed : int
+        radius : float
+        params : mapping, optional
+
+        Returns
+        -------
+        Verdict
+            ``steps`` hold the symbolic residuals and the largest numeric one.
+
+        Raises
+        ------
+        InvalidInputError
+            For a bad ``radius`` or ``feedback``.
+        DimensionError, NonFiniteError
+            For a bad ``at``.
+        SingularPointError
+            When ``at`` is singular or too few regular sample points are found.
 
         Examples
         --------
@@ -405,6 +653,7 @@ def lifted_two_step(system: ControlAffineSystem, lin, method: str, h) -> TwoStep
     Returns
     -------
     TwoStepScheme
+        Its ``chart_form`` is None for BDF2 (implicit in every chart).
 
     Raises
     ------

@@ -26,9 +26,38 @@ from .references import REF_ATOL, REF_RTOL, reference_trajectory
 
 @dataclass(frozen=True, eq=False)
 class WorkPrecision:
-    """For each scheme (by label): the step sizes ``hs``, the errors (max over the grid of
-    ‖ξ_k − ξ(t_k)‖₂ against the reference ``loop``) and the wall times (seconds) of
-    ``simulate``. ``method`` is the loop every run used, ``repeats`` the number of timed runs."""
+    """Errors and wall times of closed-loop runs, for several schemes and step sizes (built by
+    :func:`work_precision`).
+
+    Parameters
+    ----------
+    hs : numpy.ndarray
+    errors, times : mappings {label: numpy.ndarray}
+    loop : str
+    T : float
+    method : str
+    repeats : int
+    system : str, optional
+
+    Attributes
+    ----------
+    hs : numpy.ndarray
+        The step sizes.
+    errors : mapping
+        {label: max over the grid of ‖ξ_k − ξ(t_k)‖₂ against the reference ``loop``, per step}.
+    times : mapping
+        {label: wall time in seconds of ``simulate``, per step}.
+    loop, T, method, repeats, system
+        The reference loop, the horizon, the loop every run used, the number of timed runs, the
+        system's name.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> fd.simulation.WorkPrecision(np.array([0.1]), {"a": np.array([1e-3])}, {"a": np.array([0.2])},
+    ...                             "sampled", 1.0, "step", 1, "demo")
+    WorkPrecision('demo', schemes=['a'], hs=[0.1], loop='sampled')
+    """
 
     hs: np.ndarray
     errors: Mapping
@@ -57,6 +86,36 @@ def work_precision(schemes: Mapping, x0, controller, hs, T, *, loop: str = "samp
     The reference (``reference_trajectory`` of the system with this controller, one per step
     size, shared by all schemes) is the sampled-data loop by default: the law evaluated at the
     exact state at t_k and μ_k held, which is what the schemes model.
+
+    Parameters
+    ----------
+    schemes : mapping {label: DiscreteSystem}
+    x0 : array-like, (n,)
+        The initial state of the system.
+    controller : callable ξ ↦ μ
+        The law (a FeedbackLaw, for instance).
+    hs : sequence of float
+    T : float
+        The horizon (a multiple of every step).
+    loop : str
+        The reference loop of :func:`~fldisc.simulation.reference_trajectory`.
+    method : str
+        The loop of :func:`~fldisc.simulation.simulate` every run uses.
+    repeats : int
+        The number of timed runs (the smallest time is kept).
+    params : mapping, optional
+    name : str, optional
+        The name of the study (default: the system's).
+
+    Returns
+    -------
+    WorkPrecision
+
+    Raises
+    ------
+    InvalidInputError
+        For an empty mapping, a value that is not a scheme, schemes of different systems, bad
+        step sizes or a bad ``repeats``.
 
     Examples
     --------
