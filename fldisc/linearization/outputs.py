@@ -1,0 +1,178 @@
+"""Relative degrees of outputs and the linearization they give (``linearize_by_outputs``)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import sympy as sp
+
+from .. import _singular
+from .._params import param_point
+from .._sym import as_matrix, as_point, check_symbols, generic_rank
+from ..errors import DimensionError, InvalidInputError, RelativeDegreeError, SingularDecouplingError
+from ..geometry import lie_derivative
+from ..systems import ControlAffineSystem
+from .static import require_system
+from .transform import Linearization
+
+
+def relative_degree(system: ControlAffineSystem, y, near: dict | None = None) -> tuple[int, list]:
+    """The relative degree r of a scalar output y and the chain y, L_f y, …, L_f^{r} y.
+
+    r is the smallest k ≥ 1 such that the row L_g L_f^{k−1} y is not identically zero
+    (generically, near ``near`` when given). Raises RelativeDegreeError if there is none up to n.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    y : sympy expression
+        The output, in the states (and parameters).
+    near : dict, optional
+        An operating point {symbol: number}: the rank tests sample near it.
+
+    Returns
+    -------
+    r : int
+    chain : list of sympy expressions
+        y, L_f y, …, L_f^r y (r + 1 entries, expanded).
+
+    Raises
+    ------
+    RelativeDegreeError
+        When L_g L_f^k y vanishes identically for every k < n.
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem.
+    NotSympyError
+        When y is not sympy.
+    ForeignSymbolError
+        When y contains a symbol that is neither a state nor a parameter.
+    UndecidedError
+        When no sampled point lies in the domain.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> plant = fd.examples.paper_example().system
+    >>> x1, x2, x3, x4 = plant.x
+    >>> fd.relative_degree(plant, x1 - x2**2)
+    (2, [x1 - x2**2, x2, x3])
+    """
+    system = require_system(system, "relative_degree")
+    x = system.x
+    y = as_matrix([y], 1, 1, "the output", system.name)[0]
+    check_symbols(y, set(x) | set(system.params), "the output", system.name)
+    chain = [sp.expand(y)]
+    for r in range(1, system.n + 1):
+        row = sp.Matrix([[lie_derivative(chain[-1], system.g_column(k), x) for k in range(system.m)]])
+        chain.append(lie_derivative(chain[-1], system.f, x))
+        if generic_rank(row, x + system.params, near=near, what=f"L_g L_f^{r - 1} of {y}") > 0:
+            return r, chain
+    raise RelativeDegreeError(f"{system.name}: the output {y} has no relative degree ≤ n = {system.n}: "
+                              f"L_g L_f^k y vanishes identically for k < n")
+
+
+def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None, params=None) -> Linearization:
+    """The static feedback linearization of ``system`` with the given linearizing outputs.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    outputs : sequence of m sympy expressions in the states (and parameters)
+    at : sequence of n numbers, optional
+        An operating point: relative degrees are decided near it, and it must be regular.
+    params : mapping, optional
+        Parameter values for the check at ``at``.
+
+    Returns
+    -------
+    Linearization
+        Computed once per system and outputs (remembered on the system).
+
+    Raises
+    ------
+    RelativeDegreeError
+        When the outputs have no vector relative degree, or the degrees do not add up to n (the
+        message gives the degrees and says what to try).
+    SingularDecouplingError
+        When the decoupling matrix Γ is singular everywhere.
+    SingularPointError, DomainError
+        When ``at`` lies on the singular set or outside the domain of Φ.
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem or ``outputs`` is not a list.
+    DimensionError
+        When there is not one output per input, or ``at`` has the wrong length.
+    ForeignSymbolError
+        When an output contains symbols that are neither states nor parameters.
+    ParameterError
+        When ``params`` is missing a value or holds a bad one.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+    >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+    >>> lin = fd.linearize_by_outputs(pend, [x1])
+    >>> lin.phi.T, lin.feedback.T
+    (Matrix([[x1, x2]]), Matrix([[v1 + sin(x1)]]))
+
+    The plant of Example 1 needs its compensator: its outputs do not reach n = 4.
+
+    >>> ex = fd.examples.paper_example()
+    >>> fd.linearize_by_outputs(ex.system, list(ex.outputs))
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.RelativeDegreeError: Example 1: the outputs [x1 - x2**2, x4] have relative degrees [2, 1], ...
+    """
+    system = require_system(system, "linearize_by_outputs")
+    if isinstance(outputs, sp.MatrixBase):
+        outputs = list(outputs)
+    if isinstance(outputs, sp.Expr) and system.m == 1:
+        outputs = [outputs]
+    if not isinstance(outputs, (list, tuple)):
+        raise InvalidInputError(f"linearize_by_outputs: outputs must be a list of {system.m} expressions "
+                                f"in the states of {system.name}, got {type(outputs).__name__}")
+    ys = as_matrix(list(outputs), len(outputs), 1, "outputs", system.name)
+    if len(ys) != system.m:
+        raise DimensionError(f"{system.name}: {len(ys)} outputs given for m = {system.m} inputs; "
+                             f"linearizing outputs come one per input")
+    check_symbols(ys, set(system.x) | set(system.params), "outputs", system.name)
+    point = None if at is None else as_point(system.x, at, "at", "linearize_by_outputs")
+    pp = param_point(system.params, params, "linearize_by_outputs")
+    near = None if point is None else {**point, **pp}
+    lin = system._memoized(("linearization", tuple(ys)), lambda: _linearize(system, tuple(ys), near))
+    if point is not None:
+        if pp or not system.params:
+            lin.check_regular(at, params)
+        else:  # parameters generic: the point must be regular for generic parameter values
+            _singular.check_point_generic(lin, point)
+    return lin
+
+
+def _linearize(system: ControlAffineSystem, ys: tuple, near) -> Linearization:
+    x = system.x
+    degrees, chains = [], []
+    for y in ys:
+        r, chain = relative_degree(system, y, near)
+        degrees.append(r)
+        chains.append(chain)
+    if sum(degrees) != system.n:
+        raise RelativeDegreeError(
+            f"{system.name}: the outputs {list(ys)} have relative degrees {degrees}, which add up to "
+            f"{sum(degrees)} ≠ n = {system.n}: they do not linearize the whole state. Try outputs of "
+            f"higher relative degree (static_fl_test tells whether any exist), or a dynamic compensator "
+            f"(integrators on the inputs) and linearize the extended system")
+    gamma = sp.Matrix([[lie_derivative(chain[r - 1], system.g_column(k), x) for k in range(system.m)]
+                       for chain, r in zip(chains, degrees)])
+    if generic_rank(gamma, x + system.params, near=near, what="the decoupling matrix") < system.m:
+        raise SingularDecouplingError(
+            f"{system.name}: the decoupling matrix Γ = {gamma.tolist()} of the outputs {list(ys)} "
+            f"is singular everywhere (det Γ ≡ 0): no vector relative degree; a dynamic compensator "
+            f"(an integrator on an input) may help")
+    phi = sp.Matrix([c for chain, r in zip(chains, degrees) for c in chain[:r]])
+    drift = sp.Matrix([chain[r] for chain, r in zip(chains, degrees)])
+    # Γ⁻¹ = adj Γ / det Γ, with Γ known to be invertible (generic rank m): sympy's inv() would
+    # first try to prove det Γ ≠ 0 by simplification, which is slow on trigonometric entries.
+    det_gamma = sp.cancel(gamma.det(method="berkowitz"))
+    beta = (gamma.adjugate(method="berkowitz") / det_gamma).applyfunc(sp.cancel)
+    alpha = (-beta * drift).applyfunc(sp.cancel)
+    return Linearization(system, ys, degrees, phi, gamma, alpha, beta)

@@ -1,0 +1,480 @@
+"""The linearization z = Φ(x), u = α(x) + β(x)v of a system by linearizing outputs: its
+symbolic objects, its singular set and its numeric side (Φ, Φ⁻¹ by Newton's method, the
+regularity check, pole placement in z)."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+import sympy as sp
+
+from .. import _singular
+from .._frozen import Frozen
+from .._sym import as_point, fresh_symbols, residual_is_zero
+from ..errors import DimensionError, InvalidInputError, NonFiniteError
+from ..geometry import jacobian
+from ..numeric import compile_batch, compile_matrix, newton
+from ..verdict import Verdict
+from .static import brunovsky
+
+if TYPE_CHECKING:  # the law module imports this one
+    from .law import FeedbackLaw
+
+
+class Linearization(Frozen):
+    """z = Φ(x) and u = α(x) + β(x)v that turn ``system`` into dz/dt = Az + Bv.
+
+    Built by :func:`linearize_by_outputs`, which checks what the constructor takes on trust.
+    The symbols ``v`` and ``z`` are named v1.., z1.. unless the system uses those names, in
+    which case they get underscores. Immutable.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    outputs : sequence of sympy expressions
+        The linearizing outputs y_1, …, y_m.
+    degrees : sequence of int
+        Their relative degrees r_1, …, r_m (Σ r_j = n).
+    phi : sympy Matrix
+        Φ = (y_j, L_f y_j, …, L_f^{r_j−1} y_j)_j, n×1.
+    gamma : sympy Matrix
+        The decoupling matrix Γ = [L_{g_k} L_f^{r_j−1} y_j], m×m.
+    alpha, beta : sympy Matrix
+        α = −Γ⁻¹(L_f^{r_j} y_j)_j (m×1) and β = Γ⁻¹ (m×m).
+
+    Attributes
+    ----------
+    system : ControlAffineSystem
+    outputs : tuple
+    relative_degrees : tuple of int
+    phi, decoupling_matrix, alpha, beta : sympy ImmutableMatrix
+        Φ, Γ, α, β.
+    A, B : sympy ImmutableMatrix
+        The Brunovsky pair of :func:`brunovsky`.
+    v, z : tuple of sympy Symbol
+        The new inputs and the linear coordinates.
+    jacobian : sympy ImmutableMatrix
+        DΦ.
+    feedback : sympy ImmutableMatrix
+        u = α + βv in (x, v).
+    singular_set : tuple of sympy expressions
+        The factors of det DΦ · det Γ that can vanish: their zeros are the singular points.
+    singular_parameters : tuple of sympy expressions
+        The factors in the parameters alone.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> lin = fd.examples.paper_example().linearization
+    >>> lin.relative_degrees, lin.phi.T
+    ((3, 2), Matrix([[x1 - x2**2, x2, w*x4 + x3, x4, w*x3 + w]]))
+    >>> lin.singular_set, lin.z
+    ((-w*x4 + x3 + 1,), (z1, z2, z3, z4, z5))
+    """
+
+    def __init__(self, system, outputs, degrees, phi, gamma, alpha, beta):
+        self.system = system
+        self.outputs = tuple(outputs)
+        self.relative_degrees = tuple(degrees)
+        self.phi = sp.ImmutableMatrix(phi)
+        self.decoupling_matrix = sp.ImmutableMatrix(gamma)
+        self.alpha = sp.ImmutableMatrix(alpha)
+        self.beta = sp.ImmutableMatrix(beta)
+        self.A, self.B = brunovsky(degrees)
+        taken = system.symbol_names
+        self.v = fresh_symbols("v", system.m, taken, real=True)
+        self.z = fresh_symbols("z", system.n, taken | {s.name for s in self.v}, real=True)
+        self._freeze()
+
+    @cached_property
+    def jacobian(self) -> sp.ImmutableMatrix:
+        """DΦ."""
+        return sp.ImmutableMatrix(jacobian(self.phi, self.system.x))
+
+    @cached_property
+    def feedback(self) -> sp.ImmutableMatrix:
+        """u = α(x) + β(x)v as an expression in (x, v)."""
+        return sp.ImmutableMatrix((self.alpha + self.beta * sp.Matrix(self.v)).applyfunc(sp.cancel))
+
+    @cached_property
+    def _singular(self) -> _singular.SingularSet:
+        return _singular.singular_set(self._det_jacobian, self.decoupling_matrix.det(method="berkowitz"),
+                                      self.system)
+
+    @cached_property
+    def _det_jacobian(self) -> sp.Expr:
+        """det DΦ (division-free Berkowitz expansion, then cancelled)."""
+        return sp.cancel(self.jacobian.det(method="berkowitz"))
+
+    @property
+    def singular_set(self) -> tuple[sp.Expr, ...]:
+        """Factors of det DΦ and det Γ that can vanish at some state: the singular set is the
+        union of their zero sets (factors that never vanish — exp(x), 1 + x², sin² + cos² — and
+        factors in the parameters alone are left out)."""
+        return self._singular.factors
+
+    @property
+    def singular_parameters(self) -> tuple[sp.Expr, ...]:
+        """Factors of det DΦ · det Γ in the parameters alone: parameter values where they vanish
+        make Φ or the feedback singular at every state."""
+        return self._singular.parameter_factors
+
+    def verify(self) -> Verdict:
+        """DΦ(f + g(α + βv)) − (AΦ + Bv), simplified entry by entry; holds iff it is zero.
+
+        Returns
+        -------
+        Verdict
+            ``steps`` holds ``("residual", matrix)``; on failure the witness is the simplified
+            residual.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> bool(fd.examples.paper_example().linearization.verify())
+        True
+        """
+        s = self.system
+        lhs = self.jacobian * (s.f + s.g * self.feedback)
+        rhs = self.A * self.phi + self.B * sp.Matrix(self.v)
+        zero, res = residual_is_zero(lhs - rhs)
+        if zero:
+            return Verdict(True, "DΦ(f + g(α + βv)) − (AΦ + Bv) simplifies to zero (symbolic)",
+                           steps=(("residual", sp.ImmutableMatrix(res)),))
+        return Verdict(False, "the residual DΦ(f + g(α + βv)) − (AΦ + Bv) does not simplify to zero",
+                       witness=sp.ImmutableMatrix(res), steps=(("residual", sp.ImmutableMatrix(res)),))
+
+    # --- numeric side: public methods take params={...}; the _-methods a tuple of floats -------
+    @cached_property
+    def _phi_fun(self):
+        return compile_matrix(self.phi, self.system.x, self.system.params)
+
+    @cached_property
+    def _dphi_fun(self):
+        return compile_matrix(self.jacobian, self.system.x, self.system.params)
+
+    @cached_property
+    def _phi_batch(self):
+        """Φ on a batch of points: (P, n) → (P, n)."""
+        return compile_batch(self.phi, self.system.x, self.system.params)
+
+    @cached_property
+    def _factors_batch(self):
+        """The factors of the singular set on a batch of points: (P, n) → (P, f)."""
+        return compile_batch(sp.Matrix(list(self.singular_set) or [1]), self.system.x, self.system.params)
+
+    @cached_property
+    def _gain_law(self):
+        """(x, gains, params) ↦ α(x) + β(x)KΦ(x) with the m×n gain flattened: one compiled law
+        for every gain."""
+        s = self.system
+        ks = [sp.Dummy(f"k{i}") for i in range(s.m * s.n)]
+        law = self.alpha + self.beta * sp.Matrix(s.m, s.n, ks) * self.phi
+        return compile_matrix(law, s.x, ks, s.params)
+
+    @cached_property
+    def _closed_rhs(self):
+        """(x, gains, params) ↦ f + g(α + βKΦ), as a list of floats (pure Python: the continuous
+        closed loop of a reference solution, for every gain)."""
+        from ..numeric import compile_scalar
+
+        s = self.system
+        ks = [sp.Dummy(f"k{i}") for i in range(s.m * s.n)]
+        law = self.alpha + self.beta * sp.Matrix(s.m, s.n, ks) * self.phi
+        closed = s.rhs.xreplace(dict(zip(s.u, law)))
+        return compile_scalar(sp.Matrix(closed), s.x, ks, s.params)
+
+    @cached_property
+    def _feedback_fun(self):
+        """(x, v, params) ↦ α(x) + β(x)v."""
+        return compile_matrix(self.feedback, self.system.x, self.v, self.system.params)
+
+    @cached_property
+    def _regularity_fun(self):
+        """(Φ, det DΦ, det Γ, the factors, the parameter factors) at a point."""
+        s = self.system
+        parts = list(self.phi) + [self._det_jacobian, self.decoupling_matrix.det(method="berkowitz")]
+        parts += list(self.singular_set) + list(self.singular_parameters)
+        return compile_matrix(sp.Matrix(parts), s.x, s.params)
+
+    def _point(self, x, what="x") -> np.ndarray:
+        x = np.asarray(x, dtype=float) if not isinstance(x, np.ndarray) else x.astype(float)
+        if x.shape != (self.system.n,):
+            raise DimensionError(f"{self.system.name}: {what} has shape {x.shape}, expected ({self.system.n},)")
+        if not np.all(np.isfinite(x)):
+            raise NonFiniteError(f"{self.system.name}: the point {what} = {x.tolist()} is not finite")
+        return x
+
+    def phi_numeric(self, x, params=None) -> np.ndarray:
+        """Φ(x) as a float array.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            A state.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+            z = Φ(x) (not checked for regularity; NaN outside the domain).
+
+        Raises
+        ------
+        DimensionError, NonFiniteError
+            When x has the wrong shape or is not finite.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ex.linearization.phi_numeric(ex.x0).round(3).tolist()
+        [0.46, 0.2, 0.1, 0.2, 0.0]
+        """
+        return self._phi(self._point(x), self.system.param_values(params))
+
+    def _phi(self, x, pv) -> np.ndarray:
+        return self._phi_fun(x, pv)[:, 0]
+
+    def check_regular(self, x, params=None) -> None:
+        """Raise if ``x`` is not a regular point: DomainError when Φ or its Jacobian is not real
+        and finite there (outside the domain), SingularPointError when a factor of the singular
+        set vanishes there (within 10⁻¹⁰ relative) or a parameter factor vanishes.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            A state.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        None
+
+        Raises
+        ------
+        SingularPointError
+            When a factor of the singular set (or a parameter factor) vanishes at x.
+        DomainError
+            When Φ or DΦ is not real and finite at x.
+        DimensionError, NonFiniteError, ParameterError
+            When x or ``params`` is malformed.
+
+        Examples
+        --------
+        The singular set of Example 1 is 1 + x3 − w·x4 = 0:
+
+        >>> import fldisc as fd
+        >>> lin = fd.examples.paper_example().linearization
+        >>> lin.check_regular([0.5, 0.2, 0.1, 0.2, 0.0])
+        >>> lin.check_regular([0.0, 0.0, -1.0, 0.0, 0.0])
+        Traceback (most recent call last):
+        ...
+        fldisc.errors.SingularPointError: Example 1 extended by one integrator on u2: -w*x4 + x3 + 1 = 0 at x = [0.0, 0.0, -1.0, 0.0, 0.0]: the point lies on the singular set {-w*x4 + x3 + 1 = 0}
+        """
+        self._check_regular(self._point(x), self.system.param_values(params))
+
+    def _check_regular(self, x, pv) -> None:
+        _singular.check_point(self, x, pv, self._regularity_fun)
+
+    def inverse(self, z, guess, params=None, tol: float = 1e-13, maxiter: int = 50) -> np.ndarray:
+        """Φ⁻¹(z) by Newton's method from ``guess``: the branch of the inverse through ``guess``
+        (continued from it). Raises SingularPointError if DΦ is singular along the way and
+        ConvergenceError if the iteration does not reach ``tol`` (relative) within ``maxiter``.
+
+        Parameters
+        ----------
+        z : array-like, (n,)
+            Linear coordinates.
+        guess : array-like, (n,)
+            A regular state near the wanted preimage.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        tol : float, optional
+            Converged when max|Φ(x) − z| ≤ tol·(1 + max|z|) (default 1e-13).
+        maxiter : int, optional
+            Newton updates allowed (default 50).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+            x with Φ(x) = z.
+
+        Raises
+        ------
+        NonFiniteError
+            When z or ``guess`` is not finite.
+        DimensionError
+            When z or ``guess`` has not n entries.
+        SingularPointError, DomainError
+            When ``guess`` is not a regular point, or DΦ is singular along the iteration.
+        ConvergenceError
+            When Newton's method does not converge.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> lin = ex.linearization
+        >>> x = lin.inverse(lin.phi_numeric(ex.x0), guess=ex.x0 + 0.01)
+        >>> bool(np.allclose(x, ex.x0))
+        True
+        """
+        z = self._point(z, "z")
+        return self._inverse(z, self._point(guess, "guess"), self.system.param_values(params), tol, maxiter)
+
+    def _inverse(self, z, guess, pv, tol=1e-13, maxiter=50, admissible=None) -> np.ndarray:
+        """Φ⁻¹(z) by Newton from ``guess`` (damped and kept where ``admissible`` holds, if given)."""
+        self._check_regular(guess, pv)
+        return newton(lambda y: self._phi_fun(y, pv)[:, 0] - z, lambda y: self._dphi_fun(y, pv), guess,
+                      tol=tol, maxiter=maxiter if admissible is None else 4 * maxiter,
+                      scale=1.0 + float(np.max(np.abs(z))), admissible=admissible,
+                      what=f"{self.system.name}: Φ⁻¹(z) at z = {z.tolist()} from {guess.tolist()}")
+
+    def _inverse_along(self, z0, z1, start, pv, pieces: int = 8) -> np.ndarray:
+        """Φ⁻¹(z1) continued from ``start`` (a preimage of z0) along the segment from z0 to z1,
+        in ``pieces`` Newton solves: the branch of Φ⁻¹ followed continuously."""
+        y = start
+        for s in np.linspace(0.0, 1.0, pieces + 1)[1:]:
+            y = self._inverse(z0 + s * (z1 - z0), y, pv)
+        return y
+
+    @cached_property
+    def _branch_funs(self):
+        """Compiled closed-form branches of Φ⁻¹ where they are cheap (see :mod:`fldisc._branches`),
+        each (z, params) ↦ x; empty when there are none."""
+        from .._branches import closed_form_branches
+
+        branches = closed_form_branches(self.phi, self.system.x, self.z) or []
+        return [compile_matrix(sp.Matrix(b), self.z, self.system.params) for b in branches]
+
+    def inverse_expr(self, at) -> sp.ImmutableMatrix | None:
+        """The closed-form Φ⁻¹(z) (in the symbols ``self.z``) on the branch through ``at``, or
+        None when sympy finds no closed form. The branch is the solution that maps Φ(at) back to
+        ``at``. This is for reading; simulations follow Φ⁻¹ by Newton's method.
+
+        Parameters
+        ----------
+        at : sequence of n numbers
+            A state on the wanted branch.
+
+        Returns
+        -------
+        sympy ImmutableMatrix or None
+            Φ⁻¹(z), n×1 in ``self.z``; remembered per ``at``.
+
+        Raises
+        ------
+        SingularPointError
+            When closed forms exist but none of them passes through ``at``.
+        DimensionError, NonFiniteError, InvalidInputError
+            When ``at`` has the wrong length, is not finite, or holds a non-number.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> inv = ex.linearization.inverse_expr(ex.x0)
+        >>> inv[:2, 0].T
+        Matrix([[z1 + z2**2, z2]])
+        """
+        point = as_point(self.system.x, at, "at", "inverse_expr")
+        key = ("inverse_expr", tuple(point.values()))
+        from .._branches import branch_through
+
+        return self._memoized(key, lambda: branch_through(self, tuple(point.values())))
+
+    def pole_placement(self, poles) -> np.ndarray:
+        """The gain K (m×n floats) of v = Kz that gives dz/dt = (A + BK)z the ``poles``: a
+        sequence of n numbers assigned chain by chain in the order of Φ (complex ones in
+        conjugate pairs within a chain), or one number for all. On a chain of length r with
+        poles p_1..p_r, v_j = −(c_0 z_1 + … + c_{r−1} z_r) with Π(s − p_i) = s^r + c_{r−1}s^{r−1}
+        + … + c_0.
+
+        Parameters
+        ----------
+        poles : number or sequence of n numbers
+            The closed-loop poles, chain by chain; one number is used for every pole.
+
+        Returns
+        -------
+        numpy.ndarray, (m, n)
+            The gain K (zero outside each chain's block).
+
+        Raises
+        ------
+        InvalidInputError
+            When there are not n finite poles, or a chain's poles are not closed under
+            conjugation.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> lin = fd.examples.paper_example().linearization
+        >>> lin.pole_placement(-1).tolist()
+        [[-1.0, -3.0, -3.0, 0.0, 0.0], [0.0, 0.0, 0.0, -1.0, -2.0]]
+        >>> lin.pole_placement([-1, -2, -3, -1 + 1j, -1 - 1j]).tolist()   # s² + 2s + 2 on chain 2
+        [[-6.0, -11.0, -6.0, 0.0, 0.0], [0.0, 0.0, 0.0, -2.0, -2.0]]
+        """
+        n, m = self.system.n, self.system.m
+        if isinstance(poles, (int, float, complex, np.number)) and not isinstance(poles, bool):
+            poles = [poles] * n
+        poles = np.asarray(poles, dtype=complex).ravel()
+        if poles.shape != (n,) or not np.all(np.isfinite(poles)):
+            raise InvalidInputError(f"pole_placement: give {n} finite poles (or one), got {poles.tolist()}")
+        K = np.zeros((m, n))
+        start = 0
+        for j, r in enumerate(self.relative_degrees):
+            coeffs = np.poly(poles[start:start + r])  # s^r + c_{r−1}s^{r−1} + … + c_0
+            if np.max(np.abs(coeffs.imag)) > 1e-9 * (1 + np.max(np.abs(coeffs))):
+                raise InvalidInputError(f"pole_placement: the poles of chain {j + 1} "
+                                        f"{poles[start:start + r].tolist()} are not closed under conjugation")
+            K[j, start:start + r] = -coeffs.real[::-1][:r]
+            start += r
+        return K
+
+    def controller(self, K, params=None) -> "FeedbackLaw":
+        """The state feedback μ(x) = α(x) + β(x)·K·Φ(x) (v = Kz) as a :class:`FeedbackLaw`;
+        ``params`` are the values of the system's parameters, if it has any.
+
+        Parameters
+        ----------
+        K : array-like or sympy Matrix, (m, n)
+            The gain of v = Kz.
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        FeedbackLaw
+
+        Raises
+        ------
+        DimensionError, NotSympyError, NonFiniteError
+            When K is not a finite m×n matrix of numbers.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> law = ex.linearization.controller(ex.linearization.pole_placement(-1))
+        >>> law(ex.x0).round(4).tolist()
+        [-1.3236, -0.1818]
+        """
+        from .law import FeedbackLaw
+
+        return FeedbackLaw(self, K, params)
+
+    def __repr__(self) -> str:
+        return (f"Linearization({self.system.name!r}, outputs={list(self.outputs)}, "
+                f"relative degrees={self.relative_degrees})")
