@@ -30,7 +30,8 @@ from .._frozen import Frozen
 from .._sym import fresh_symbol, residual_is_zero
 from ..errors import (DimensionError, DomainError, InvalidInputError, NonFiniteError, StepSizeError,
                       SymbolClashError)
-from ..maps import DiscretizationMap, _require_map, require_discretization_map
+from ..maps import DiscretizationMap, require_discretization_map
+from ..maps.base import _require_map
 from ..numeric import compile_matrix, newton
 from ..systems import ControlAffineSystem
 
