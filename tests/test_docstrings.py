@@ -44,7 +44,7 @@ SURFACE = ("fldisc", "fldisc.simulation", "fldisc.examples", "fldisc.schemes")
 #: module with ``__all__``, the names in it). Their classes' public methods are checked too.
 CHECKED_MODULES = (
     "fldisc.systems", "fldisc.geometry", "fldisc.linearization", "fldisc.maps", "fldisc.verdict",
-    "fldisc._params", "fldisc.schemes.base", "fldisc.schemes.fl", "fldisc.numeric",
+    "fldisc._params", "fldisc.schemes.base", "fldisc.schemes.discrete", "fldisc.schemes.fl", "fldisc.numeric",
     "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws",
     "fldisc.simulation.loops", "fldisc.simulation.references", "fldisc.simulation.stability",
     "fldisc.simulation.trajectory", "fldisc.simulation.kernel", "fldisc.examples",

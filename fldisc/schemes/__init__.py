@@ -1,10 +1,11 @@
-"""Discrete-time systems and schemes: the schemes discretization maps induce (``base``), the
+"""Discrete-time systems (``discrete``) and schemes: the schemes discretization maps induce (``base``), the
 feedback-linearizable scheme of the main theorem with its certificate (``fl``), and the lifted
 schemes beyond the θ-family: linear two-step methods on the augmented state (``multistep``) and
 the exact discretization of the linear system (``exact``)."""
 
-from .base import (DiscreteSystem, check_step, euler_discretization, fl_discretization, induced_parts,
-                   induced_scheme, linear_form, linear_form_numeric, step_value)
+from .base import (euler_discretization, fl_discretization, induced_parts, induced_scheme, linear_form,
+                   linear_form_numeric)
+from .discrete import DiscreteSystem, check_step, step_value
 from .exact import ExactScheme, exact_linear_form, lifted_exact
 from .family import FAMILY, scheme_family
 from .fl import FLScheme

@@ -27,7 +27,7 @@ from ..numeric import compile_matrix
 from ..systems import ControlAffineSystem
 from ..verdict import Verdict
 from ._linear_side import identity_check, require_lifting, top_drift
-from .base import DiscreteSystem, check_step, step_value
+from .discrete import DiscreteSystem, check_step, step_value
 
 #: The numeric certificate accepts a relative residual up to this.
 CERTIFICATE_TOL = 1e-12
@@ -113,7 +113,7 @@ class ExactScheme(DiscreteSystem):
         psi = sp.Matrix(lin.decoupling_matrix) * sp.Matrix(system.u) + top_drift(lin)
         self._target = sp.ImmutableMatrix(Ad * sp.Matrix(lin.phi) + Bd * psi)
         taken = system.symbol_names | {hs.name}
-        from .base import _suffixed
+        from .discrete import _suffixed
 
         xn = _suffixed(system.x, "_next", taken)
         residual = sp.Matrix(lin.phi).subs(dict(zip(system.x, xn)), simultaneous=True) - self._target

@@ -17,7 +17,8 @@ from .._sym import as_count, residual_is_zero
 from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteError, SingularPointError
 from ..numeric import compile_matrix
 from ..verdict import Verdict
-from .base import DiscreteSystem, _subs, linear_form, linear_form_numeric, step_value
+from .base import _subs, linear_form, linear_form_numeric
+from .discrete import DiscreteSystem, step_value
 
 #: The numeric certificate accepts a relative residual up to this.
 CERTIFICATE_TOL = 1e-12

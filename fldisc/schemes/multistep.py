@@ -41,7 +41,7 @@ from ..numeric import compile_matrix
 from ..systems import ControlAffineSystem
 from ..verdict import Verdict
 from ._linear_side import ChainInput, identity_check, require_lifting, subs_vector, velocity
-from .base import DiscreteSystem, _suffixed, check_step, step_value
+from .discrete import DiscreteSystem, _suffixed, check_step, step_value
 
 #: The two-step methods by name: (α₀, α₁, α₂), (β₀, β₁, β₂) for the points (k−1, k, k+1).
 TWO_STEP_METHODS = {

@@ -1,0 +1,441 @@
+"""Discrete-time control systems x_{k+1} = F(x_k, u_k), explicit or implicit, and their step.
+
+The step: every scheme keeps its step as a symbol ``h`` (the user's own positive symbol when one
+is given, e.g. ``dt``; else a fresh symbol named h, or h_ when a state is called h) and, when a
+number was given, its value ``h_value``.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from .._frozen import Frozen
+from .._sym import fresh_symbol
+from ..errors import (DimensionError, DomainError, InvalidInputError, NonFiniteError, StepSizeError,
+                      SymbolClashError)
+from ..numeric import compile_matrix, newton
+from ..systems import ControlAffineSystem
+
+
+def step_value(h, owner: str) -> float:
+    """A numeric step: a positive finite number (StepSizeError otherwise).
+
+    Parameters
+    ----------
+    h : real number or sympy number
+        The step.
+    owner : str
+        Named in the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    StepSizeError
+        When h is not a real number (a bool, a string, a symbol), or is not positive and finite.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.schemes import step_value
+    >>> step_value(sp.Rational(1, 10), "doc")
+    0.1
+    >>> step_value(0, "doc")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.StepSizeError: doc: the step h = 0.0 is not a positive finite number
+    """
+    if isinstance(h, sp.Basic) and h.is_number:
+        h = float(h)
+    if isinstance(h, bool) or not isinstance(h, numbers.Real):
+        raise StepSizeError(f"{owner}: the step h must be a positive number, got {h!r}")
+    h = float(h)
+    if not math.isfinite(h) or h <= 0:
+        raise StepSizeError(f"{owner}: the step h = {h} is not a positive finite number")
+    return h
+
+
+def check_step(h, owner: str = "scheme", taken: set[str] = frozenset()) -> tuple[sp.Symbol, float | None]:
+    """Validate a step: a positive symbol (kept, and it must not be one of the system's symbols,
+    whose names are ``taken``), or a positive finite number (then a fresh symbol named h, or h_,
+    … when h is taken). Returns (symbol, value or None).
+
+    Parameters
+    ----------
+    h : sympy Symbol or real number
+        A symbol declared ``positive=True``, or a positive finite number.
+    owner : str, optional
+        Named in messages.
+    taken : set of str, optional
+        Names the step symbol must avoid (the system's symbols).
+
+    Returns
+    -------
+    symbol : sympy Symbol
+        ``h`` itself, or a fresh positive symbol for a number.
+    value : float or None
+        The number, or None for a symbolic step.
+
+    Raises
+    ------
+    StepSizeError
+        When a symbol is not declared positive, or a number is not positive and finite.
+    SymbolClashError
+        When the step symbol's name is in ``taken``.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.schemes import check_step
+    >>> check_step(sp.Symbol("dt", positive=True)), check_step(0.1, taken={"h"})
+    ((dt, None), (h_, 0.1))
+    """
+    if isinstance(h, sp.Symbol):
+        if h.is_positive is not True:
+            raise StepSizeError(f"{owner}: the step symbol {h} must be declared positive=True")
+        if h.name in taken:
+            raise SymbolClashError(f"{owner}: the step symbol {h} is also a state, input or parameter "
+                                   f"of the system; name the step differently (e.g. dt)")
+        return h, None
+    return fresh_symbol("h", set(taken), positive=True), step_value(h, owner)
+
+
+def _suffixed(x, suffix: str, taken: set[str]) -> tuple[sp.Symbol, ...]:
+    """Symbols named <x_i><suffix> (more underscores while a name is taken)."""
+    for k in range(12):
+        names = [f"{s.name}{'_' * k}{suffix}" for s in x]
+        if not set(names) & taken:
+            return tuple(sp.Symbol(nm, real=True) for nm in names)
+    raise InvalidInputError("could not name the next-state unknowns")  # pragma: no cover
+
+
+class DiscreteSystem(Frozen):
+    """x_{k+1} = F(x_k, u_k), or the implicit residual r(x_k, x_{k+1}, y, u_k) = 0.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        The continuous system it discretizes.
+    h : sympy Symbol (positive)
+        The step symbol the expressions are written in.
+    F : column, optional
+        The explicit right-hand side in (x, u, h, params).
+    residual : column, optional
+        The implicit form: residual(x_k, x_next, aux, u_k) = 0 with unknowns (x_next, aux);
+        by default x_next − F.
+    x_next : sequence of sympy Symbol, optional
+        The next-state unknowns (default: fresh symbols named <x_i>_next).
+    aux : sequence of sympy Symbol, optional
+        Further unknowns (a base point y), default none.
+    guess : column, optional
+        The start of Newton's method for the unknowns (default: the explicit-Euler step).
+    h_value : float, optional
+        The numeric step used when a method is not given one.
+    name : str, optional
+    tol : float, optional
+        Newton's tolerance, relative to 1 + max|x_k| (default 1e-14).
+    maxiter : int, optional
+        Newton's iteration limit (default 30).
+
+    Attributes
+    ----------
+    system : ControlAffineSystem
+    x, u, params : tuple of sympy Symbol
+        The system's states, inputs and parameters.
+    h : sympy Symbol
+    h_value : float or None
+    F : sympy ImmutableMatrix or None
+        The explicit map (None for an implicit scheme).
+    residual : sympy ImmutableMatrix
+    x_next, aux, unknowns : tuple of sympy Symbol
+        ``unknowns`` = x_next + aux.
+    guess : sympy ImmutableMatrix
+    n, m : int
+    is_explicit : bool
+    chart_form : tuple or None
+    name : str
+
+    Raises
+    ------
+    InvalidInputError
+        When ``system`` is not a ControlAffineSystem, or neither F nor a residual is given.
+    StepSizeError
+        When h is not a positive Symbol, or ``h_value`` is not a positive finite number.
+    DimensionError
+        When the residual does not have one row per unknown.
+
+    Examples
+    --------
+    An explicit scheme written by hand:
+
+    >>> import sympy as sp, fldisc as fd
+    >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+    >>> h = sp.Symbol("h", positive=True)
+    >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+    >>> d = fd.DiscreteSystem(pend, h, F=[x1 + h * x2, x2 + h * (u - sp.sin(x1))], h_value=0.1)
+    >>> d.unknowns, d.is_explicit
+    ((x1_next, x2_next), True)
+    >>> d.step([0.0, 1.0], [0.5]).tolist()
+    [0.1, 1.05]
+    """
+
+    def __init__(self, system: ControlAffineSystem, h, *, F=None, residual=None, x_next=None,
+                 aux=(), guess=None, h_value=None, name="discrete system", tol=1e-14, maxiter=30):
+        if not isinstance(system, ControlAffineSystem):
+            raise InvalidInputError(f"DiscreteSystem: expected a ControlAffineSystem, got {type(system).__name__}")
+        if not isinstance(h, sp.Symbol) or h.is_positive is not True:
+            raise StepSizeError(f"{name}: the step must be a positive sympy Symbol, got {h!r}")
+        self.system = system
+        self.name = name
+        self.h = h
+        self.h_value = None if h_value is None else step_value(h_value, name)
+        self.x, self.u, self.params = system.x, system.u, system.params
+        taken = system.symbol_names | {h.name}
+        self.x_next = tuple(x_next) if x_next is not None else _suffixed(self.x, "_next", taken)
+        self.aux = tuple(aux)
+        self.F = None if F is None else sp.ImmutableMatrix(F)
+        if residual is None:
+            if self.F is None:
+                raise InvalidInputError(f"{name}: give an explicit map F or an implicit residual")
+            residual = sp.Matrix(self.x_next) - self.F
+        self.residual = sp.ImmutableMatrix(residual)
+        if self.residual.rows != len(self.unknowns):
+            raise DimensionError(f"{name}: residual has {self.residual.rows} rows for "
+                                 f"{len(self.unknowns)} unknowns")
+        if guess is None:
+            euler = sp.Matrix(self.x) + self.h * system.rhs
+            guess = sp.Matrix.vstack(euler, *([sp.Matrix(self.x)] if self.aux else []))
+        self.guess = sp.ImmutableMatrix(guess)
+        self.tol, self.maxiter = tol, maxiter
+        self._init_more()
+        self._freeze()
+
+    def _init_more(self) -> None:
+        """Subclasses set their own attributes here, before the object is frozen."""
+
+    @property
+    def n(self) -> int:
+        """Number of states."""
+        return len(self.x)
+
+    @property
+    def m(self) -> int:
+        """Number of inputs."""
+        return len(self.u)
+
+    @property
+    def unknowns(self) -> tuple:
+        """The unknowns of one step: x_next, then aux (a base point, for some implicit schemes)."""
+        return self.x_next + self.aux
+
+    @property
+    def is_explicit(self) -> bool:
+        """Whether the scheme has an explicit map F (x_{k+1} = F(x_k, u_k) in the identity chart)."""
+        return self.F is not None
+
+    @property
+    def chart_form(self) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix] | None:
+        """(Q, ψ) with ψ(x_{k+1}) = Q(x_k, u_k) and ψ a local diffeomorphism of X, when the
+        scheme is explicit in a chart; None for implicit schemes. Here ψ is the identity."""
+        if self.F is None:
+            return None
+        return self.F, sp.ImmutableMatrix(self.x)
+
+    def _groups(self):
+        return (self.x, self.u, (self.h,), self.params)
+
+    @cached_property
+    def _F_fun(self):
+        return compile_matrix(self.F, *self._groups())
+
+    @cached_property
+    def _newton_funs(self):
+        groups = (self.unknowns,) + self._groups()
+        J = self.residual.jacobian(sp.Matrix(self.unknowns))
+        return (compile_matrix(self.residual, *groups), compile_matrix(J, *groups),
+                compile_matrix(self.guess, *self._groups()))
+
+    def _h(self, h) -> float:
+        if h is None:
+            if self.h_value is None:
+                raise StepSizeError(f"{self.name}: h is symbolic here; pass a numeric h")
+            return self.h_value
+        return step_value(h, self.name)
+
+    def _args(self, x, u, h, params):
+        """(x, u, h, parameter values) checked: shapes, finiteness, step, params."""
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        if x.shape != (self.n,) or u.shape != (self.m,):
+            raise DimensionError(f"{self.name}: x_k of shape {x.shape} and u_k of shape {u.shape}, "
+                                 f"expected ({self.n},) and ({self.m},)")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            raise NonFiniteError(f"{self.name}: x_k = {x.tolist()}, u_k = {u.tolist()} is not finite")
+        return x, u, self._h(h), self.system.param_values(params, self.name)
+
+    def solve_step(self, x, u, h=None, params=None, start=None) -> np.ndarray:
+        """All unknowns (x_{k+1}, y) of one step, by Newton's method on the residual (analytic
+        Jacobian; from ``start``, by default the explicit-Euler guess). Raises ConvergenceError
+        or SingularPointError naming the point.
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            x_k.
+        u : array-like, (m,)
+            u_k.
+        h : float, optional
+            The step (default: ``h_value``).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        start : array-like, optional
+            Newton's start for all unknowns.
+
+        Returns
+        -------
+        numpy.ndarray
+            The unknowns in the order of :attr:`unknowns`.
+
+        Raises
+        ------
+        ConvergenceError
+            When Newton's method does not converge.
+        SingularPointError
+            When the Jacobian of the residual is singular on the way.
+        DimensionError, NonFiniteError
+            When x or u has the wrong shape or is not finite.
+        StepSizeError
+            When h is missing for a symbolic step, or is not positive and finite.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        The implicit midpoint rule: unknowns x_{k+1} and the base point y = (x_k + x_{k+1})/2.
+
+        >>> import numpy as np, sympy as sp, fldisc as fd
+        >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+        >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+        >>> mid = fd.induced_scheme(pend, fd.midpoint_map(), 0.1)
+        >>> w = mid.solve_step([0.1, 0.0], [0.0])
+        >>> mid.unknowns, bool(np.allclose(w[2:], (w[:2] + [0.1, 0.0]) / 2))
+        ((x1_next, x2_next, x1_base, x2_base), True)
+        """
+        return self._solve(*self._args(x, u, h, params), start)
+
+    def _solve(self, x, u, hv, pv, start=None, admissible=None) -> np.ndarray:
+        res, jac, guess = self._newton_funs
+        w = guess(x, u, (hv,), pv)[:, 0] if start is None else np.array(start, dtype=float)
+        with np.errstate(all="ignore"):
+            return newton(lambda w: res(w, x, u, (hv,), pv), lambda w: jac(w, x, u, (hv,), pv), w,
+                          tol=self.tol, maxiter=self.maxiter if admissible is None else 8 * self.maxiter,
+                          scale=1.0 + float(np.max(np.abs(x))), admissible=admissible,
+                          what=f"{self.name}: the step from x_k = {x.tolist()} with u_k = {u.tolist()}, "
+                               f"h = {hv}")
+
+    def step(self, x, u, h=None, params=None) -> np.ndarray:
+        """x_{k+1} from x_k and u_k (numeric).
+
+        Explicit schemes evaluate F; implicit ones solve the residual by Newton's method (see
+        :meth:`solve_step`).
+
+        Parameters
+        ----------
+        x : array-like, (n,)
+            x_k.
+        u : array-like, (m,)
+            u_k.
+        h : float, optional
+            The step (default: ``h_value``).
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+
+        Raises
+        ------
+        DomainError
+            When an explicit step is not finite (outside the domain of the scheme).
+        ConvergenceError, SingularPointError
+            When Newton's method fails on an implicit step.
+        DimensionError, NonFiniteError
+            When x or u has the wrong shape or is not finite.
+        StepSizeError
+            When h is missing for a symbolic step, or is not positive and finite.
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import sympy as sp, fldisc as fd
+        >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
+        >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
+        >>> euler = fd.euler_discretization(pend, sp.Symbol("dt", positive=True))
+        >>> euler.step([0.1, 0.0], [0.0], h=0.1).round(6).tolist()
+        [0.1, -0.009983]
+        >>> euler.step([0.1, 0.0], [0.0])
+        Traceback (most recent call last):
+        ...
+        fldisc.errors.StepSizeError: Euler scheme of system: h is symbolic here; pass a numeric h
+        """
+        return self._step(*self._args(x, u, h, params))
+
+    def _step(self, x, u, hv, pv) -> np.ndarray:
+        if self.is_explicit:
+            with np.errstate(all="ignore"):
+                out = self._F_fun(x, u, (hv,), pv)[:, 0]
+            if not np.all(np.isfinite(out)):
+                raise DomainError(f"{self.name}: the step from x_k = {x.tolist()} with u_k = "
+                                  f"{u.tolist()} is not finite (outside the domain of the scheme)")
+            return out
+        return self._solve(x, u, hv, pv)[: self.n]
+
+    def to_control(self, params=None, name: str | None = None, h=None):
+        """This scheme as a python-control ``NonlinearIOSystem`` with ``dt = h`` (see
+        :func:`fldisc.interop.discrete_to_control`; an implicit scheme's update solves its step by
+        Newton's method).
+
+        Parameters
+        ----------
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        name : str, optional
+            The name of the I/O system.
+        h : float, optional
+            The sampling period (default: the scheme's numeric step; required for a symbolic one).
+
+        Returns
+        -------
+        control.NonlinearIOSystem
+            Discrete time, ``dt = h``; states x, inputs u, outputs the states.
+
+        Raises
+        ------
+        MissingDependencyError
+            When python-control (in the ``test`` and ``bench`` extras) is not installed; it is
+            an ImportError.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> io = ex.scheme("euler").to_control()
+        >>> io.dt, io.ninputs, io.nstates
+        (0.01, 2, 5)
+        """
+        from ..interop import discrete_to_control
+
+        return discrete_to_control(self, params, name, h)
+
+    def __repr__(self) -> str:
+        kind = "explicit" if self.is_explicit else "implicit"
+        return f"DiscreteSystem({self.name!r}, {kind}, n={self.n}, m={self.m})"
