@@ -224,7 +224,7 @@ def _visit(browser, server: str, page_name: str, shots: Path) -> dict:
 
 
 def _problems(result: dict, html_dir: Path, server: str) -> list[str]:
-    main, narrow = result["reports"][WIDTHS[0]], result["reports"][WIDTHS[1]]
+    main = result["reports"][WIDTHS[0]]  # the checks that need one width; equations are checked at each
     ev = result["events"]
     out: list[str] = []
 
@@ -414,7 +414,7 @@ def test_the_kernel_free_explorer_responds_to_every_control(browser, server, htm
         for v in views:
             where = f"{report['schemes'][v['scheme']]}, {report['x0s'][v['x0']]}, h = {report['hs'][v['h']]}"
             assert v["pressed"] == [v["scheme"], v["x0"]], where
-            assert v["hText"].startswith(f"h = ") and f"({report['steps'][v['h']]} steps)" in v["hText"], where
+            assert v["hText"].startswith("h = ") and f"({report['steps'][v['h']]} steps)" in v["hText"], where
             if v["stored"]:
                 assert v["message"] == v["stored"] and not v["paths"], where
                 continue

@@ -58,7 +58,6 @@ def test_the_grid_of_the_papers_explorer(paper_sx):
 
 def test_every_run_is_data_or_a_sentence(paper_sx):
     S = paper_sx
-    E = S.explorer
     for si, scheme in enumerate(S.schemes):
         for i, (label, x0) in enumerate(S.x0s.items()):
             for j, h in enumerate(S.hs):

@@ -169,7 +169,7 @@ def curved_chain(n: int = 4) -> Example:
     phi = sp.Matrix([z[0]] + [z[i] + z[i - 1] ** 2 for i in range(1, n)])
     target = sp.Matrix([phi[i + 1] for i in range(n - 1)] + [0])
     D = phi.jacobian(sp.Matrix(z))
-    f, rows = [], []
+    f = []
     for i in range(n):  # forward substitution: D is unit lower bidiagonal
         fi = target[i] - sum((D[i, j] * f[j] for j in range(i)), sp.S.Zero)
         f.append(sp.expand(fi))

@@ -405,7 +405,7 @@ class TwoStepScheme(TwoStepChecks, DiscreteSystem):
         >>> law(ab2.start(ex.x0, ex.controller(ex.x0))).shape
         (2,)
         """
-        from ..simulation.laws import gain_array
+        from ..simulation.gains import gain_array
 
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
         pv = self.system.param_values(params, self.name)

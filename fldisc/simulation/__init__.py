@@ -14,7 +14,9 @@
 from .accuracy import (ConvergenceStudy, controller_for_reference, convergence_study, global_error,
                        local_error, observed_order)
 from .cost import WorkPrecision, work_precision
-from .laws import LinearLaw, TrackingLaw, gain_array
+from .gains import gain_array
+from .laws import LinearLaw
+from .tracking import TrackingLaw
 from .loops import DIVERGENCE_FACTOR, METHODS, initial_state, methods_for, simulate
 from .references import LOOPS, REF_ATOL, REF_RTOL, exact_step, reference_trajectory
 from .stability import closed_loop_eigenvalues, closed_loop_matrix, largest_stable_step, spectral_radius

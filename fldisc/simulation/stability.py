@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..schemes import FLScheme, step_value
-from .laws import gain_array
+from .gains import gain_array
 
 
 def _gain_for(scheme, K):

@@ -303,7 +303,6 @@ def controls_for(example, T: float | None = None) -> dict[str, Control]:
     >>> round(10 ** c["h"].low, 6), round(10 ** c["h"].high, 3), c["k1"].default
     (0.001, 0.447, 10.0)
     """
-    lin = example.linearization
     T = float(example.T if T is None else T)
     ext = example.extended
     out: dict[str, Control] = {}
