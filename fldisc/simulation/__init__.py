@@ -7,7 +7,11 @@
 - :func:`global_error`, :func:`local_error`, :func:`observed_order`, :func:`convergence_study`
   (``accuracy``);
 - :func:`closed_loop_matrix`, :func:`closed_loop_eigenvalues`, :func:`largest_stable_step`
-  (``stability``).
+  (``stability``);
+- :func:`digital_loop`, :func:`zoh_step`, :func:`prediction_error`: the digital controller on the
+  continuous plant, in generated C (``digital``);
+- :func:`design_law`, :func:`discrete_gain`, :func:`largest_converging_step`, :func:`basin`:
+  discrete designs in z and what they do on a loop (``designs``).
 """
 
 from .accuracy import (ConvergenceStudy, controller_for_reference, convergence_study, global_error,
@@ -17,8 +21,14 @@ from .loops import DIVERGENCE_FACTOR, METHODS, initial_state, methods_for, simul
 from .references import LOOPS, REF_ATOL, REF_RTOL, exact_step, reference_trajectory
 from .stability import closed_loop_eigenvalues, closed_loop_matrix, largest_stable_step, spectral_radius
 from .trajectory import Failure, Trajectory
+from .digital import digital_loop, prediction_error, zoh_step
+from .designs import (DESIGNS, OUTCOMES, Basin, StepLimit, basin, chain_gain, design_law, discrete_gain,
+                      horizon_for, largest_converging_step, lqr_gain, outcomes)
 
-__all__ = ["ConvergenceStudy", "DIVERGENCE_FACTOR", "Failure", "LOOPS", "LinearLaw", "METHODS", "REF_ATOL",
+__all__ = ["Basin", "DESIGNS", "OUTCOMES", "StepLimit", "basin", "chain_gain", "design_law", "digital_loop",
+           "discrete_gain", "horizon_for", "largest_converging_step", "lqr_gain", "outcomes", "prediction_error",
+           "zoh_step",
+           "ConvergenceStudy", "DIVERGENCE_FACTOR", "Failure", "LOOPS", "LinearLaw", "METHODS", "REF_ATOL",
            "REF_RTOL", "TrackingLaw", "Trajectory", "closed_loop_eigenvalues", "closed_loop_matrix", "controller_for_reference",
            "convergence_study", "exact_step", "gain_array", "global_error", "initial_state",
            "largest_stable_step", "local_error", "methods_for", "observed_order", "reference_trajectory",
