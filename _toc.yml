@@ -11,5 +11,6 @@ chapters:
   - file: book/04_example_scheme
   - file: book/05_grizzle_test
   - file: book/06_simulation
+  - file: book/09_sampled_data
   - file: book/errata
   - file: book/bibliography

@@ -184,7 +184,7 @@ def _draw_errors(ax, errors: Mapping, lw=1.4, styles=None):
     for j, (label, (t, e)) in enumerate(errors.items()):
         t, e = np.asarray(t, float), np.asarray(e, float)
         keep = e > 0
-        ax.semilogy(t[keep], e[keep], lw=lw, label=label, **styles.get(label, {"color": f"C{j}"}))
+        ax.semilogy(t[keep], e[keep], lw=lw, label=label, **{"color": f"C{j}", **styles.get(label, {})})
     ax.set_xlabel("$t$ [s]")
     ax.grid(True, which="major", alpha=0.3)
 
@@ -228,12 +228,13 @@ def controls_plot(trajs, labels=None, title: str | None = None) -> BookFigure:
 
 
 def error_plot(errors: Mapping, title: str | None = None,
-               ylabel: str = r"$\|\xi(t_k) - \xi_k\|_2$") -> BookFigure:
+               ylabel: str = r"$\|\xi(t_k) - \xi_k\|_2$", styles: Mapping | None = None) -> BookFigure:
     """The global error against t_k on a log scale, one line per entry of ``errors`` (a mapping
-    label → (t, e), e.g. from :func:`fldisc.simulation.global_error`; paper: ``fig:error_ex1``)."""
+    label → (t, e), e.g. from :func:`fldisc.simulation.global_error`; paper: ``fig:error_ex1``).
+    ``styles`` maps a label to keyword arguments of its line (colour, line style)."""
     fig = BookFigure(figsize=(COLUMN_WIDTH, 3.2), layout="constrained")
     ax = fig.subplots()
-    _draw_errors(ax, errors)
+    _draw_errors(ax, errors, styles=styles)
     ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)
     if title:
@@ -578,3 +579,63 @@ def math_lines(lhs: str, expr, width: float = 48, order: str | None = None, alig
     lines.append(line)
     rows = first + " \\\\ &\\quad ".join(lines)
     return "\\begin{aligned}" + rows + "\\end{aligned}" if aligned else rows
+
+
+# ==============================================================================================
+# Basins of attraction (book/09_sampled_data)
+# ==============================================================================================
+
+#: Colours of the outcomes of :data:`fldisc.simulation.OUTCOMES`: converged, not converged at T,
+#: diverged, left the domain.
+OUTCOME_COLORS = ("#4c9a5b", "#f0c05a", "#c8463d", "#d9d9d9")
+
+
+def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) -> BookFigure:
+    """Slices of basins of attraction as images: ``rows`` maps a row title to a sequence of
+    :class:`fldisc.simulation.Basin` (one column each, e.g. one per step size, the same grid in
+    every panel; a title may have two lines). Each pixel is coloured by its outcome
+    (:data:`OUTCOME_COLORS`), the panel names its converged fraction, the centre state is marked
+    with a cross, and with ``lin`` the zero set of each factor of its singular set is drawn as a
+    black line."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    from .simulation import OUTCOMES
+
+    rows = dict(rows)
+    nrow, ncol = len(rows), max(len(v) for v in rows.values())
+    fig = BookFigure(figsize=(COLUMN_WIDTH, 1.2 * nrow + 1.1), layout="constrained")
+    axes = np.array(fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False))
+    cmap = ListedColormap(OUTCOME_COLORS)
+    for i, (title, basins) in enumerate(rows.items()):
+        for j, b in enumerate(basins):
+            ax = axes[i, j]
+            ext = (b.xs[0], b.xs[-1], b.ys[0], b.ys[-1])
+            ax.imshow(b.outcome, origin="lower", extent=ext, cmap=cmap, vmin=-0.5, vmax=len(OUTCOMES) - 0.5,
+                      aspect="auto", interpolation="nearest")
+            if lin is not None and lin.singular_set:
+                _singular_lines(ax, lin, b, params)
+            ax.plot([b.center[b.axes[0]]], [b.center[b.axes[1]]], "+", color="k", ms=6, mew=1.2)
+            ax.text(0.04, 0.94, f"{100 * b.area:.0f}%", transform=ax.transAxes, fontsize=7.5, va="top",
+                    bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.8))
+            ax.tick_params(labelsize=7)
+            if i == 0:
+                ax.set_title(f"$h = {b.h:g}$", fontsize=9)
+            if i == nrow - 1:
+                ax.set_xlabel(labels[0], fontsize=8)
+        axes[i, 0].set_ylabel(f"{title}\n{labels[1]}", fontsize=7.5)
+    handles = [Patch(facecolor=c, edgecolor="0.5", label=lab) for c, lab in zip(OUTCOME_COLORS, OUTCOMES)]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=7.5, frameon=False)
+    return fig
+
+
+def _singular_lines(ax, lin, b, params):
+    X, Y = np.meshgrid(np.linspace(b.xs[0], b.xs[-1], 200), np.linspace(b.ys[0], b.ys[-1], 200))
+    P = np.tile(np.asarray(b.center, float), (X.size, 1))
+    P[:, b.axes[0]], P[:, b.axes[1]] = X.ravel(), Y.ravel()
+    with np.errstate(all="ignore"):
+        S = lin._factors_batch(P, lin.system.param_values(params))[:, :len(lin.singular_set)]
+    for k in range(S.shape[1]):
+        F = S[:, k].reshape(X.shape)
+        if np.nanmin(F) < 0 < np.nanmax(F):
+            ax.contour(X, Y, F, levels=[0], colors="k", linewidths=0.9)

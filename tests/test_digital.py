@@ -285,6 +285,10 @@ def test_largest_converging_step():
         largest_converging_step(lambda h: True, h_max=0.1, grid_step=0.2)
     with pytest.raises(InvalidInputError):
         largest_converging_step(0.1)
+    coarse = largest_converging_step(lambda h: h < 0.33, grid=[0.1, 0.2, 0.5, 1.0], tol=1e-3)
+    assert coarse.bracket[0] < 0.33 <= coarse.bracket[1] and coarse.scan.tolist() == [0.1, 0.2, 0.5]
+    with pytest.raises(InvalidInputError):
+        largest_converging_step(lambda h: True, grid=[0.2, 0.1])
 
 
 def test_the_papers_law_on_the_plant_converges_below_the_bisected_step(ex, schemes):

@@ -261,16 +261,17 @@ class StepLimit:
 
 
 def largest_converging_step(converges, h_max: float = 0.5, grid_step: float = 0.005, tol: float = 1e-4,
-                            full_scan: bool = False) -> StepLimit:
+                            full_scan: bool = False, grid=None) -> StepLimit:
     """The largest step h for which ``converges(h)`` holds, in two stages: the grid
-    h = grid_step, 2·grid_step, …, h_max is scanned up to its first failure (to h_max with
-    ``full_scan``, which shows whether larger steps converge again), then the bracket
+    h = grid_step, 2·grid_step, …, h_max (or the increasing steps ``grid``, if given) is scanned
+    up to its first failure (to its end with ``full_scan``, which shows whether larger steps
+    converge again), then the bracket
     (last success, first failure) is bisected to the width ``tol``; the bisection assumes one
     change of verdict inside the bracket. ``converges`` is a predicate of h, for instance: the
     digital loop from ξ_0 has no failure and ‖ξ_K‖∞ ≤ :data:`CONVERGED_TOL` at the horizon.
 
-    Returns h = 0 when the smallest grid step fails, and h = h_max (bracket (h_max, inf)) when
-    no grid step fails.
+    Returns h = 0 when the smallest grid step fails, and the largest grid step (bracket
+    (it, inf)) when no grid step fails.
 
     Examples
     --------
@@ -282,9 +283,15 @@ def largest_converging_step(converges, h_max: float = 0.5, grid_step: float = 0.
         step_value(v, f"largest_converging_step ({name})")
     if not callable(converges):
         raise InvalidInputError(f"largest_converging_step: converges must be a predicate of h, got {converges!r}")
-    grid = np.arange(1, int(math.floor(h_max / grid_step + 1e-9)) + 1) * grid_step
-    if not grid.size:
-        raise InvalidInputError(f"largest_converging_step: grid_step = {grid_step} exceeds h_max = {h_max}")
+    if grid is None:
+        grid = np.arange(1, int(math.floor(h_max / grid_step + 1e-9)) + 1) * grid_step
+        if not grid.size:
+            raise InvalidInputError(f"largest_converging_step: grid_step = {grid_step} exceeds h_max = {h_max}")
+    else:
+        grid = np.asarray(grid, dtype=float)
+        if grid.ndim != 1 or not grid.size or not np.all(np.isfinite(grid)) or grid[0] <= 0 \
+                or np.any(np.diff(grid) <= 0):
+            raise InvalidInputError("largest_converging_step: grid must be increasing positive steps")
     verdicts = []
     for h in grid:
         verdicts.append(bool(converges(float(h))))

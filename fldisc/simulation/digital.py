@@ -43,7 +43,7 @@ from ..errors import ConvergenceError, DomainError, InvalidInputError, SingularP
 from ..numeric.ccode import CompilerUnavailable, build, c_function, compiler
 from ..schemes import DiscreteSystem, FLScheme, step_value
 from ..systems import ControlAffineSystem, ExtendedSystem
-from .kernel import _LONG, _ptr
+from .kernel import _LONG, STATUS, _ptr
 from .laws import Law, loop_params, resolve, theta_of, uses_scheme_feedback
 from .loops import (DIVERGENCE_FACTOR, Ctx, check_initial, grid, honest_control, initial, state_check,
                     stride_of, _trajectory)
@@ -335,6 +335,7 @@ class DigitalCtx(Ctx):
     base: bool = False
     base_parts: tuple = ()
     label: str = ""
+    fallback: bool = True
 
     @property
     def name(self):
@@ -413,6 +414,10 @@ def _after_c(ctx, kernel, xc, k, status, X, U, r):
             return fail
         ctx.store(X, U, k, x=xc)
         return None if k >= ctx.K else _continue_c(ctx, kernel, xc, k, X, U, r)
+    if not ctx.fallback:
+        return domain_failure(ctx.name, k, ctx.t[k], xc, ctx.row(r),
+                              f"the controller has no value at ξ_k: {STATUS.get(status, status)} "
+                              f"(from ξ_k, in C; fallback=False)", k)
     return _continue_python(ctx, xc.copy(), k, X, U, r, kernel)
 
 
@@ -447,7 +452,7 @@ def _run_c(ctx: DigitalCtx, X0):
 
 def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None = None, method: str = "auto",
                  on_failure: str = "raise", bound_factor: float = DIVERGENCE_FACTOR, params=None,
-                 keep="all") -> Trajectory:
+                 keep="all", fallback: bool = True) -> Trajectory:
     """The digital loop: the controller that ``simulate(dsys, x0, controller, h, T)`` runs on the
     scheme ``dsys``, run on the continuous plant instead (see the module docstring).
 
@@ -469,6 +474,12 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
         Python (any controller); "auto" takes the first that applies.
     on_failure, bound_factor, params, keep
         As for :func:`~fldisc.simulation.simulate`.
+    fallback : bool
+        Where the C loop cannot take a step (the base point's Newton solve from ξ_k fails, or
+        its root lies in another component of the regular set), take that step in Python, with
+        the searches of ``simulate`` (default); with False, that step is a failure of the
+        controller ("left the domain"): the controller is then a digital one that runs Newton's
+        method from ξ_k and nothing else, and a batch never slows down to Python.
 
     Returns
     -------
@@ -537,8 +548,10 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
     bound = bound_factor * np.maximum(1.0, np.max(np.abs(X0), axis=1))
     label = (f"digital loop of {dsys.system.name} under the controller of {dsys.name}"
              if not getattr(dsys, "_digital_shim", False) else f"digital loop of {dsys.system.name}")
+    if not isinstance(fallback, bool):
+        raise InvalidInputError(f"{owner}: fallback must be True or False, got {fallback!r}")
     ctx = DigitalCtx(dsys, law, lin, hv, K, t, pv, signs, bound, stride_of(keep, K), plant=plant_of(dsys.system),
-                     sub=sub, base=base, base_parts=parts, label=label)
+                     sub=sub, base=base, base_parts=parts, label=label, fallback=fallback)
     try:
         X, U, failures = _run_c(ctx, X0) if use_c else _run_python(ctx, X0)
         used = "digital, compiled" if use_c else "digital, python"
