@@ -200,8 +200,9 @@ def honest_control(ctx: Ctx, xi: np.ndarray, r: int, k: int):
         if law.offsets is None:
             return lin._gain_law(xi, law.kv, ctx.pv)[:, 0], None
         return lin._feedback_fun(xi, law_input(ctx, lin._phi(xi, ctx.pv), k), ctx.pv)[:, 0], None
-    v = law_input(ctx, lin._phi(xi, ctx.pv), k)
-    zeta = dsys._base_z(lin._phi(xi, ctx.pv), v, (ctx.h,))[:, 0]
+    z = lin._phi(xi, ctx.pv)
+    v = law_input(ctx, z, k)
+    zeta = dsys._base_z(z, v, (ctx.h,))[:, 0]
     y = preimage_in_component(ctx, lin, zeta, xi, r)
     lin._check_regular(y, ctx.pv)
     return lin._feedback_fun(y, v, ctx.pv)[:, 0], y
@@ -340,11 +341,14 @@ def _linear_parts(ctx: Ctx):
     return Ah + Bh @ law.K, Ah, Bh, P, PB, th != 0
 
 
-def _c_run(ctx: Ctx, kernel: Kernel, kind: str, xc, k0, X, U, r, zc=None, parts=None):
-    """Run row r in C from step k0; redo in Python each step C cannot take. Returns a Failure or None."""
+def _c_run(ctx: Ctx, kernel: Kernel, kind: str, xc, k0, X, U, r, zc=None, parts=None, stopped=None):
+    """Run row r in C from step k0 (or, with ``stopped`` = (k, status), from where a batch call
+    stopped) and redo in Python each step C cannot take. Returns a Failure or None."""
     bound, signs = ctx.bound[r], ctx.signs[r]
     while True:
-        if kind == "compiled":
+        if stopped is not None:
+            (k, status), stopped = stopped, None
+        elif kind == "compiled":
             k, status = kernel.closed_loop(xc, k0, ctx.K, ctx.stride, ctx.h, ctx.law.kv, ctx.law.offsets, ctx.pv,
                                            signs, bound, SINGULAR_TOL, X, U)
         else:
@@ -357,22 +361,18 @@ def _c_run(ctx: Ctx, kernel: Kernel, kind: str, xc, k0, X, U, r, zc=None, parts=
             if fail is not None:
                 return fail
             ctx.store(X, U, k, x=xc)
-            if zc is not None:
-                zc[:] = ctx.lin._phi(xc, ctx.pv)
-            k0 = k
-            if k0 >= ctx.K:
-                return None
-            continue
-        xn, mu, fail = honest_step(ctx, k, xc.copy(), r)  # C could not take the step from ξ_k
-        if mu is not None:
-            ctx.store(X, U, k, u=mu)
-        if fail is not None:
-            return fail
-        ctx.store(X, U, k + 1, x=xn)
-        xc[:] = xn
+        else:  # C could not take the step from ξ_k: the honest step decides
+            xn, mu, fail = honest_step(ctx, k, xc.copy(), r)
+            if mu is not None:
+                ctx.store(X, U, k, u=mu)
+            if fail is not None:
+                return fail
+            k += 1
+            ctx.store(X, U, k, x=xn)
+            xc[:] = xn
         if zc is not None:
-            zc[:] = ctx.lin._phi(xn, ctx.pv)
-        k0 = k + 1
+            zc[:] = ctx.lin._phi(xc, ctx.pv)
+        k0 = k
         if k0 >= ctx.K:
             return None
 
@@ -386,63 +386,77 @@ def run_c(ctx: Ctx, X0, kind: str):
     XC = np.ascontiguousarray(X0, dtype=float).copy()
     parts = _linear_parts(ctx) if kind == "linear" else None
     ZC = lin._phi_batch(X0, ctx.pv) if kind == "linear" else None
-    failures = []
     if N == 1:
         X[0, 0] = X0[0]
         fail = _c_run(ctx, kernel, kind, XC[0], 0, X[0], U[0], 0, None if ZC is None else ZC[0], parts)
         return X, U, [fail] if fail else []
     status, kend = kernel.batch(kind, XC, ctx.K, ctx.stride, ctx.h, ctx.law.kv, ctx.law.offsets, ctx.pv, ctx.signs,
                                 ctx.bound, SINGULAR_TOL, X, U, ZC, parts)
+    failures = []
     for r in np.flatnonzero(status):
-        k = int(kend[r])
-        fail = _resume(ctx, kernel, kind, XC[r], k, int(status[r]), X[r], U[r], r,
-                       None if ZC is None else ZC[r], parts)
+        fail = _c_run(ctx, kernel, kind, XC[r], None, X[r], U[r], r, None if ZC is None else ZC[r], parts,
+                      stopped=(int(kend[r]), int(status[r])))
         if fail is not None:
             failures.append(fail)
     return X, U, failures
 
 
-def _resume(ctx, kernel, kind, xc, k, status, X, U, r, zc, parts):
-    """Continue row r of a batch after C stopped at step k with ``status``."""
-    if status in (4, 5):
-        fail = state_check(ctx, k, xc, r)
-        if fail is not None:
-            return fail
-        ctx.store(X, U, k, x=xc)
-        if zc is not None:
-            zc[:] = ctx.lin._phi(xc, ctx.pv)
-        return None if k >= ctx.K else _c_run(ctx, kernel, kind, xc, k, X, U, r, zc, parts)
-    xn, mu, fail = honest_step(ctx, k, xc.copy(), r)
-    if mu is not None:
-        ctx.store(X, U, k, u=mu)
-    if fail is not None:
-        return fail
-    ctx.store(X, U, k + 1, x=xn)
-    xc[:] = xn
-    if zc is not None:
-        zc[:] = ctx.lin._phi(xn, ctx.pv)
-    return None if k + 1 >= ctx.K else _c_run(ctx, kernel, kind, xc, k + 1, X, U, r, zc, parts)
-
-
 def initial_state(lin, z0, near, params=None, pieces: int = 16) -> np.ndarray:
     """ξ_0 = Φ⁻¹(z0) on the branch of Φ⁻¹ through ``near``: Newton continued along the segment
     from Φ(near) to z0 in ``pieces`` steps. DomainError if the continuation fails (z0 has no
-    preimage on that branch, e.g. (z3 + 1)² < 4·z4·z5 for Example 1)."""
+    preimage on that branch, e.g. (z3 + 1)² < 4·z4·z5 for Example 1).
+
+    Parameters
+    ----------
+    lin : Linearization
+    z0 : array-like, (n,)
+        The wanted Φ(ξ_0).
+    near : array-like, (n,)
+        A regular state on the wanted branch.
+    params : mapping, optional
+        Values of the system's parameters (required when it has any).
+    pieces : int, optional
+        Newton solves along the segment (default 16).
+
+    Returns
+    -------
+    numpy.ndarray, (n,)
+        ξ_0 with Φ(ξ_0) = z0.
+
+    Raises
+    ------
+    DomainError
+        When the continuation fails, or ``near`` is outside the domain of Φ.
+    SingularPointError
+        When ``near`` is on the singular set.
+    DimensionError, NonFiniteError, InvalidInputError
+        When z0 or ``near`` is not one finite point of length n.
+    ParameterError
+        When ``params`` is missing a value or holds a bad one.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import initial_state
+    >>> ex = fd.examples.paper_example()
+    >>> initial_state(ex.linearization, [0.1, 0.0, 0.0, 0.0, 0.0], near=ex.x0).round(6).tolist()
+    [0.1, 0.0, 0.0, 0.0, 0.0]
+    >>> initial_state(ex.linearization, [0.0, 0.0, 0.0, 1.0, 1.0], near=ex.x0)
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.DomainError: initial_state: z0 = [0.0, 0.0, 0.0, 1.0, 1.0] is outside the domain of Φ⁻¹ on the branch through ...
+    """
     n = lin.system.n
     z0, near = initial(z0, n, "initial_state"), initial(near, n, "initial_state")
     if z0.ndim != 1 or near.ndim != 1:
         raise DimensionError("initial_state: give one point z0 and one point near")
     pv = lin.system.param_values(params, "initial_state")
     lin._check_regular(near, pv)
-    start = lin._phi(near, pv)
-    y = near
-    for s in np.linspace(0.0, 1.0, pieces + 1)[1:]:
-        try:
-            y = lin._inverse(start + s * (z0 - start), y, pv)
-        except (ConvergenceError, SingularPointError, DomainError):
-            raise DomainError(f"initial_state: z0 = {z0.tolist()} is outside the domain of Φ⁻¹ on the branch "
-                              f"through {near.tolist()}: the continuation fails at {s:.3g} of the way") from None
-    return y
+    try:
+        return lin._inverse_along(lin._phi(near, pv), z0, near, pv, pieces)
+    except (ConvergenceError, SingularPointError, DomainError):
+        raise DomainError(f"initial_state: z0 = {z0.tolist()} is outside the domain of Φ⁻¹ on the branch "
+                          f"through {near.tolist()}: Newton's continuation from Φ(near) fails") from None
 
 
 # --- simulate ----------------------------------------------------------------------------------
@@ -470,7 +484,38 @@ def applicable(dsys, law: Law) -> tuple[str, ...]:
 
 def methods_for(dsys: DiscreteSystem, controller) -> tuple[str, ...]:
     """The methods ``simulate`` can use for this scheme and controller, fastest first; the last
-    is always "step", the honest loop."""
+    is always "step", the honest loop.
+
+    "compiled" needs a C compiler, a gain law and a scheme explicit in a chart (Euler; the
+    lifted forward scheme) not using a base-point feedback; "linear" needs an FL scheme and the
+    linear law on its own linearization, applied through its feedback (or θ = 0).
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    controller : FeedbackLaw, LinearLaw, TrackingLaw or callable
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    InvalidInputError
+        When the controller does not fit the scheme (see :func:`~fldisc.simulation.laws.resolve`).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation import methods_for
+    >>> ex = fd.examples.paper_example()
+    >>> methods_for(ex.scheme("lifted forward"), ex.controller)
+    ('compiled', 'linear', 'step')
+    >>> methods_for(ex.scheme("lifted midpoint"), fd.LinearLaw(ex.controller.gain))
+    ('linear', 'step')
+    >>> methods_for(ex.scheme("lifted midpoint"), ex.controller)
+    ('step',)
+    """
     return applicable(dsys, resolve(dsys, controller, "methods_for"))
 
 
@@ -488,11 +533,14 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     controller : FeedbackLaw, LinearLaw or callable ξ ↦ μ
         See :mod:`fldisc.simulation.laws`.
     h : float, optional
-        The step (default: the scheme's numeric step). T : float, the horizon (a multiple of h).
+        The step (default: the scheme's numeric step).
+    T : float
+        The horizon, a multiple of h (required).
     method : {"auto", "compiled", "linear", "step"}
         "auto" takes "compiled" for one trajectory and "linear" for a batch when they apply,
         then the other, then "step".
     on_failure : {"raise", "return"}
+        Raise the failure (default), or return the trajectory with its ``failures``.
     bound_factor : float
         A state with ‖ξ_k‖∞ > bound_factor·max(1, ‖ξ_0‖∞) counts as diverged.
     params : mapping, optional
@@ -508,8 +556,18 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
 
     Raises
     ------
-    StepSizeError, HorizonError, DimensionError, NonFiniteError, ParameterError, InvalidInputError
-        Bad input, naming the value.
+    StepSizeError
+        h missing for a symbolic scheme, or not a positive finite number.
+    HorizonError
+        T missing, not positive and finite, or not a multiple of h.
+    DimensionError, NonFiniteError
+        x0 not of shape (n,) or (N, n), or not finite.
+    ParameterError
+        Missing or bad parameter values, or ``params`` differing from the law's own.
+    InvalidInputError
+        A bad ``dsys``, ``method``, ``on_failure``, ``bound_factor`` or ``keep``, a controller
+        that does not fit the scheme, or a ``method`` that does not apply (the message lists
+        those that do).
     SingularPointError, DomainError
         x0 on the singular set of Φ, or outside its domain.
     DivergenceError, LeftDomainError
@@ -523,6 +581,18 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     >>> traj = fd.simulate(scheme, ex.x0, ex.controller, T=ex.T)
     >>> traj.x.shape, bool(abs(traj.x[-1]).max() < 1e-2)
     ((1001, 5), True)
+
+    A batch of three initial states, keeping only the initial and final ones; every method
+    gives the same trajectory as the honest loop:
+
+    >>> import numpy as np
+    >>> X0 = ex.x0 + 0.01 * np.arange(3)[:, None]
+    >>> batch = fd.simulate(scheme, X0, ex.controller, T=1.0, keep="final")
+    >>> batch.x.shape, batch.t.tolist()
+    ((3, 2, 5), [0.0, 1.0])
+    >>> honest = fd.simulate(scheme, X0[2], ex.controller, T=1.0, method="step")
+    >>> bool(np.allclose(batch.x[2, -1], honest.x[-1], rtol=0, atol=1e-12))
+    True
     """
     if not isinstance(dsys, DiscreteSystem):
         raise InvalidInputError(f"simulate: dsys must be a DiscreteSystem, got {type(dsys).__name__}")
