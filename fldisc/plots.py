@@ -591,12 +591,37 @@ OUTCOME_COLORS = ("#4c9a5b", "#f0c05a", "#c8463d", "#d9d9d9")
 
 
 def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) -> BookFigure:
-    """Slices of basins of attraction as images: ``rows`` maps a row title to a sequence of
-    :class:`fldisc.simulation.Basin` (one column each, e.g. one per step size, the same grid in
-    every panel; a title may have two lines). Each pixel is coloured by its outcome
-    (:data:`OUTCOME_COLORS`), the panel names its converged fraction, the centre state is marked
-    with a cross, and with ``lin`` the zero set of each factor of its singular set is drawn as a
-    black line."""
+    """Slices of basins of attraction as images, one row per controller and one column per step.
+
+    Parameters
+    ----------
+    rows : mapping
+        Row title (one or two lines) → sequence of :class:`fldisc.simulation.Basin`, one per
+        column (e.g. one per step size), all on the same grid.
+    lin : Linearization, optional
+        With it, the zero set of each factor of its singular set is drawn as a black line.
+    labels : pair of str
+        The axis labels of the two coordinates.
+    params : mapping, optional
+        Parameter values for ``lin``.
+
+    Returns
+    -------
+    BookFigure
+        Each pixel coloured by its outcome (:data:`OUTCOME_COLORS`), each panel with its
+        converged fraction, the centre state marked with a cross; at most :data:`COLUMN_WIDTH`
+        inches wide, with one legend of the outcomes below.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from fldisc.simulation import Basin
+    >>> b = Basin(np.linspace(-1, 1, 3), np.linspace(-1, 1, 3), (0, 1), np.zeros(2),
+    ...           np.array([[0, 0, 1], [0, 2, 3], [3, 3, 3]]), 0.1, 1.0)
+    >>> fig = basin_plot({"a law": [b, b]})
+    >>> len(fig.axes), bool(fig.get_size_inches()[0] <= COLUMN_WIDTH)
+    (2, True)
+    """
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 

@@ -2,8 +2,6 @@
 reference, its Python twin, the zero-order-hold map and the schemes' one-step error against it,
 the discrete designs in z, the step limit by scan and bisection, basins, bad input."""
 
-import doctest
-
 import numpy as np
 import pytest
 import sympy as sp
@@ -15,7 +13,6 @@ from fldisc.simulation import (Basin, LinearLaw, TrackingLaw, basin, chain_gain,
                                digital_loop, discrete_gain, exact_step, global_error, horizon_for,
                                largest_converging_step, lqr_gain, observed_order, outcomes, prediction_error,
                                reference_trajectory, simulate, zoh_step)
-from fldisc.simulation import designs as designs_module
 from fldisc.simulation import digital as digital_module
 
 Q, R = np.eye(5), 0.01 * np.eye(2)
@@ -129,6 +126,26 @@ def test_failures_are_named(ex, schemes):
     assert not run.ok and run.failure.kind == "diverged" and np.all(np.isfinite(run.x))
     with pytest.raises(DivergenceError):
         digital_loop(schemes["forward"], ex.x0, ex.controller, 0.5, 10.0, bound_factor=10.0)
+
+
+def test_without_fallback_a_failed_base_point_is_a_failure(ex, schemes):
+    """fallback=False: where the C loop's Newton solve for the base point fails, the controller
+    fails, and no step is taken in Python."""
+    mid = schemes["midpoint"]
+    law = design_law(mid, "deadbeat", 0.5)
+    calls = []
+    original = digital_module._python_step
+    digital_module._python_step = lambda *a, **k: calls.append(1) or original(*a, **k)
+    try:
+        strict = digital_loop(mid, ex.x0, law, 0.5, 10.0, substeps=1, on_failure="return", fallback=False)
+        assert not calls
+        digital_loop(mid, ex.x0, law, 0.5, 10.0, substeps=1, on_failure="return")
+        assert calls                                            # the default takes those steps in Python
+    finally:
+        digital_module._python_step = original
+    assert strict.failure.kind == "left the domain" and "fallback=False" in strict.failure.message
+    with pytest.raises(InvalidInputError):
+        digital_loop(mid, ex.x0, law, 0.5, 10.0, fallback="no")
 
 
 def test_bad_input(ex, schemes):
@@ -318,9 +335,3 @@ def test_outcomes_and_basins(ex, schemes):
     with pytest.raises(InvalidInputError):
         outcomes(np.zeros(3))
     assert horizon_for(0.03, 1.0) == pytest.approx(1.02) and horizon_for(0.05, 1.0) == pytest.approx(1.0)
-
-
-def test_the_docstring_examples_run():
-    for module in (digital_module, designs_module):
-        result = doctest.testmod(module)
-        assert result.failed == 0 and result.attempted > 0

@@ -47,12 +47,32 @@ def _chains(lin):
 
 
 def chain_gain(Ah, Bh, degrees, char_polys) -> np.ndarray:
-    """The gain K (m×n) with which A_h + B_hK has, on each chain j of length r_j, the
-    characteristic polynomial ``char_polys[j]`` (coefficients, leading 1, highest power first),
-    by Ackermann's formula K_j = −e_rᵀ C_j⁻¹ p_j(A_j), C_j = [b_j, A_jb_j, …, A_j^{r−1}b_j].
+    """The gain K with which A_h + B_hK has a given characteristic polynomial on each chain.
 
-    (A_h, B_h) must be block diagonal by chains (true for every θ-scheme of a Brunovsky pair);
-    repeated poles, which ``scipy.signal.place_poles`` cannot place, are fine.
+    By Ackermann's formula per chain: K_j = −e_rᵀ C_j⁻¹ p_j(A_j), C_j = [b_j, A_jb_j, …,
+    A_j^{r−1}b_j]. Repeated poles, which ``scipy.signal.place_poles`` cannot place, are fine.
+
+    Parameters
+    ----------
+    Ah, Bh : array-like, (n, n) and (n, m)
+        The discrete pair, block diagonal by chains (true for every θ-scheme of a Brunovsky pair).
+    degrees : sequence of int
+        The chain lengths r_j (summing to n), in the order of the coordinates.
+    char_polys : sequence of array-like
+        For each chain, the coefficients of its monic polynomial, highest power first.
+
+    Returns
+    -------
+    numpy.ndarray
+        K, shape (m, n), zero outside the chains.
+
+    Raises
+    ------
+    DimensionError
+        Shapes, chains and polynomials that do not fit together.
+    InvalidInputError
+        A pair that is not block diagonal by chains, or a polynomial that is not real and monic
+        of the chain's degree.
 
     Examples
     --------
@@ -99,11 +119,33 @@ def _scheme(scheme, owner) -> FLScheme:
 
 
 def discrete_gain(scheme: FLScheme, design: str, h, *, gain=None, Q=None, R=None) -> np.ndarray:
-    """The gain K_d (m×n) of the discrete ``design`` ("poles", "deadbeat" or "lqr", see the
-    module docstring) on the linear form (A_h, B_h) of the FL ``scheme`` at the step ``h``.
+    """The gain K_d of a discrete design on the linear form (A_h, B_h) of an FL scheme.
 
-    ``gain`` is the continuous gain K_c whose poles "poles" maps by e^{λh}; ``Q`` (n×n, symmetric
-    positive semidefinite) and ``R`` (m×m, positive definite) are the weights of "lqr".
+    Parameters
+    ----------
+    scheme : FLScheme
+        The model (``fl_discretization``); its ``linear_matrices(h)`` are the pair designed on.
+    design : {"poles", "deadbeat", "lqr"}
+        See the module docstring.
+    h : float
+        The step the design is made for.
+    gain : array-like, (m, n), optional
+        The continuous gain K_c whose poles "poles" maps by e^{λh} (required for "poles").
+    Q, R : array-like, optional
+        The weights of "lqr": Q (n×n) symmetric positive semidefinite, R (m×m) symmetric positive
+        definite; the discrete cost is Σ h(zᵀQz + vᵀRv).
+
+    Returns
+    -------
+    numpy.ndarray
+        K_d, shape (m, n).
+
+    Raises
+    ------
+    InvalidInputError
+        Not an FL scheme, an unknown design, or a missing or unfit gain or weight.
+    StepSizeError
+        A step that is not a positive number.
 
     Examples
     --------
@@ -140,8 +182,20 @@ def discrete_gain(scheme: FLScheme, design: str, h, *, gain=None, Q=None, R=None
 
 
 def lqr_gain(lin, Q, R) -> np.ndarray:
-    """The continuous LQR gain of dz/dt = Az + Bv with the weights Q and R
-    (``scipy.linalg.solve_continuous_are``): the limit of the "lqr" design as h → 0.
+    """The continuous LQR gain of dz/dt = Az + Bv (``scipy.linalg.solve_continuous_are``): the
+    limit of the "lqr" design as h → 0.
+
+    Parameters
+    ----------
+    lin : Linearization
+        Whose Brunovsky pair (A, B) is used.
+    Q, R : array-like
+        The weights: Q (n×n) symmetric positive semidefinite, R (m×m) symmetric positive definite.
+
+    Returns
+    -------
+    numpy.ndarray
+        K = −R⁻¹BᵀP, shape (m, n).
 
     Examples
     --------
@@ -182,9 +236,30 @@ def _weight(W, k, name) -> np.ndarray:
 
 
 def design_law(scheme, design: str, h=None, *, gain=None, Q=None, R=None):
-    """The controller of ``design`` for the scheme: a FeedbackLaw for "emulation" (the continuous
-    law with the gain K_c, on any scheme), else ``LinearLaw(discrete_gain(…))`` with the scheme's
-    linearization attached (applied through the scheme's own discrete feedback).
+    """The controller of a design for a scheme, ready for ``simulate`` and ``digital_loop``.
+
+    Parameters
+    ----------
+    scheme : FLScheme
+        The model the design is made on.
+    design : {"emulation", "poles", "deadbeat", "lqr"}
+        See the module docstring.
+    h : float, optional
+        The step (default: the scheme's); not used by "emulation".
+    gain, Q, R
+        As for :func:`discrete_gain`; "emulation" needs ``gain`` (K_c).
+
+    Returns
+    -------
+    FeedbackLaw or LinearLaw
+        For "emulation" the continuous law α + βK_cΦ as a FeedbackLaw (evaluated at ξ_k on every
+        scheme); else ``LinearLaw(K_d, scheme.linearization)``, which acts through the scheme's
+        own discrete feedback.
+
+    Raises
+    ------
+    InvalidInputError
+        Not an FL scheme, or a missing gain.
 
     Examples
     --------
@@ -215,10 +290,26 @@ OUTCOMES = ("converged", "not converged at T", "diverged", "left the domain")
 
 
 def outcomes(traj: Trajectory, tol: float = CONVERGED_TOL) -> np.ndarray:
-    """The outcome of each row of a (batch) trajectory, as an index into :data:`OUTCOMES`:
-    0 converged (no failure and ‖ξ_K‖∞ ≤ ``tol``), 1 finite but not within ``tol`` at the horizon,
-    2 diverged, 3 left the domain of Φ (a state on or across the singular set, or a step with no
-    solution there).
+    """The outcome of each row of a (batch) trajectory, as an index into :data:`OUTCOMES`.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        One run or a batch (e.g. with ``keep="final"`` and ``on_failure="return"``).
+    tol : float
+        The ball ‖ξ_K‖∞ ≤ tol that counts as converged.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        Per row: 0 converged (no failure and ‖ξ_K‖∞ ≤ ``tol``), 1 finite but not within ``tol``
+        at the horizon, 2 diverged, 3 left the domain of Φ (a state on or across the singular
+        set, or a step with no solution there).
+
+    Raises
+    ------
+    InvalidInputError
+        Not a Trajectory.
 
     Examples
     --------
@@ -242,16 +333,54 @@ def outcomes(traj: Trajectory, tol: float = CONVERGED_TOL) -> np.ndarray:
 
 
 def horizon_for(h: float, T: float) -> float:
-    """The horizon ⌈T/h⌉·h: the first grid time at or after T (a multiple of h, as the loops need)."""
+    """The first grid time at or after T: a horizon that is a multiple of h, as the loops need.
+
+    Parameters
+    ----------
+    h, T : float
+        The step and the wanted horizon.
+
+    Returns
+    -------
+    float
+        ⌈T/h⌉·h.
+
+    Examples
+    --------
+    >>> horizon_for(0.03, 1.0), horizon_for(0.05, 1.0)
+    (1.02, 1.0)
+    """
     return math.ceil(T / h - 1e-9) * h
 
 
 @dataclass(frozen=True)
 class StepLimit:
-    """The result of :func:`largest_converging_step`: ``h`` the largest step found to converge
-    (the lower end of ``bracket`` = (converges, does not)), ``scan`` the grid steps that were run
-    and ``converged`` their verdicts, and ``reconverges``: whether a grid step above the first
-    failure converges again (None when the scan stopped at the first failure)."""
+    """The result of :func:`largest_converging_step`.
+
+    Parameters
+    ----------
+    h, bracket, scan, converged, reconverges
+        As the attributes.
+
+    Attributes
+    ----------
+    h : float
+        The largest step found to converge (the lower end of ``bracket``).
+    bracket : tuple of float
+        (a step that converges, the nearest above it found not to; inf when none failed).
+    scan : numpy.ndarray
+        The grid steps that were run, and ``converged`` their verdicts.
+    converged : numpy.ndarray of bool
+    reconverges : bool or None
+        Whether a grid step above the first failure converges again (None when the scan stopped
+        at the first failure).
+
+    Examples
+    --------
+    >>> lim = largest_converging_step(lambda h: h < 0.05, h_max=0.1, grid_step=0.01, tol=1e-3)
+    >>> lim.scan.round(2).tolist(), lim.converged.tolist()
+    ([0.01, 0.02, 0.03, 0.04, 0.05], [True, True, True, True, False])
+    """
 
     h: float
     bracket: tuple
@@ -270,8 +399,31 @@ def largest_converging_step(converges, h_max: float = 0.5, grid_step: float = 0.
     change of verdict inside the bracket. ``converges`` is a predicate of h, for instance: the
     digital loop from ξ_0 has no failure and ‖ξ_K‖∞ ≤ :data:`CONVERGED_TOL` at the horizon.
 
-    Returns h = 0 when the smallest grid step fails, and the largest grid step (bracket
-    (it, inf)) when no grid step fails.
+    Parameters
+    ----------
+    converges : callable
+        A predicate of h.
+    h_max, grid_step : float
+        The default grid: grid_step, 2·grid_step, …, h_max.
+    tol : float
+        The width to which the bracket is bisected.
+    full_scan : bool
+        Scan the whole grid, not only up to its first failure.
+    grid : array-like, optional
+        Increasing positive steps, instead of the default grid.
+
+    Returns
+    -------
+    StepLimit
+        h = 0 when the smallest grid step fails; the largest grid step, with bracket (it, inf),
+        when no grid step fails.
+
+    Raises
+    ------
+    StepSizeError
+        h_max, grid_step or tol not a positive number.
+    InvalidInputError
+        A predicate that is not callable, or a grid that is empty or not increasing.
 
     Examples
     --------
@@ -317,10 +469,34 @@ def largest_converging_step(converges, h_max: float = 0.5, grid_step: float = 0.
 
 @dataclass(frozen=True, eq=False)
 class Basin:
-    """A slice of a basin of attraction: ``outcome[i, j]`` (an index into :data:`OUTCOMES`) of the
-    run from the state ``center`` with coordinate ``axes[0]`` set to ``xs[j]`` and ``axes[1]`` to
-    ``ys[i]``; ``area`` the fraction of the grid that converged, ``regular`` the fraction of it in
-    the component of the regular set that contains ``center``."""
+    """A slice of a basin of attraction, as :func:`basin` computes it.
+
+    Parameters
+    ----------
+    xs, ys, axes, center, outcome, h, T, label
+        As the attributes.
+
+    Attributes
+    ----------
+    xs, ys : numpy.ndarray
+        The grid of the two coordinates ``axes`` (indices into the state).
+    axes : tuple of int
+    center : numpy.ndarray
+        The state whose other coordinates every initial state shares.
+    outcome : numpy.ndarray of int, (len(ys), len(xs))
+        ``outcome[i, j]``: the outcome (an index into :data:`OUTCOMES`) of the run from
+        ``center`` with coordinate ``axes[0]`` at ``xs[j]`` and ``axes[1]`` at ``ys[i]``.
+    h, T : float
+        The step and the horizon of the runs.
+    label : str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> b = Basin(np.arange(2.0), np.arange(2.0), (0, 1), np.zeros(2), np.array([[0, 3], [0, 2]]), 0.1, 1.0)
+    >>> b.area, b.fraction(3)
+    (0.5, 0.25)
+    """
 
     xs: np.ndarray
     ys: np.ndarray
@@ -333,20 +509,65 @@ class Basin:
 
     @property
     def area(self) -> float:
+        """The fraction of the grid that converged."""
         return float(np.mean(self.outcome == 0))
 
     def fraction(self, kind: int) -> float:
+        """The fraction of the grid with one outcome.
+
+        Parameters
+        ----------
+        kind : int
+            An index into :data:`OUTCOMES`.
+
+        Returns
+        -------
+        float
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> Basin(np.arange(1.0), np.arange(1.0), (0, 1), np.zeros(2), np.array([[2]]), 0.1, 1.0).fraction(2)
+        1.0
+        """
         return float(np.mean(self.outcome == kind))
 
 
 def basin(run_batch, center, axes, xs, ys, h: float, T: float, *, lin=None, params=None,
           tol: float = CONVERGED_TOL, label: str = "") -> Basin:
-    """The outcomes (:func:`outcomes`) of ``run_batch(X0)`` — a function that runs a batch of
-    initial states, e.g. ``lambda X0: digital_loop(s, X0, law, h, T, keep="final",
-    on_failure="return")`` — over the grid ``xs × ys`` of the coordinates ``axes`` (two indices),
-    the other coordinates at ``center``. With the linearization ``lin`` (and ``params``), initial
-    states on its singular set or in another component of the regular set than ``center`` count
-    as "left the domain" without a run.
+    """A slice of a basin of attraction: the outcomes of a batch of runs over a grid of two
+    coordinates.
+
+    Parameters
+    ----------
+    run_batch : callable
+        Runs a batch of initial states (N, n) and returns its Trajectory, e.g.
+        ``lambda X0: digital_loop(s, X0, law, h, T, keep="final", on_failure="return")``.
+    center : array-like, (n,)
+        The state whose other coordinates every initial state shares.
+    axes : pair of int
+        The two coordinates of the slice.
+    xs, ys : array-like
+        Their grids.
+    h, T : float
+        The step and horizon of the runs (recorded in the result).
+    lin : Linearization, optional
+        With it, initial states on its singular set or in another component of the regular set
+        than ``center`` count as "left the domain" without a run.
+    params : mapping, optional
+        Parameter values for ``lin``.
+    tol : float
+        The convergence test of :func:`outcomes`.
+    label : str
+
+    Returns
+    -------
+    Basin
+
+    Raises
+    ------
+    InvalidInputError
+        ``axes`` not two distinct indices.
 
     Examples
     --------

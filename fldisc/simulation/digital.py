@@ -286,9 +286,28 @@ def zoh_step(system, xi, mu, h, params=None, *, rtol: float = REF_RTOL, atol: fl
 
 
 def prediction_error(dsys: DiscreteSystem, xi, mu, hs, params=None) -> np.ndarray:
-    """‖ξ̂_{k+1} − ξ_{k+1}‖∞ for each h in ``hs``: the step of the scheme ``dsys`` from (ξ_k, μ_k)
-    against :func:`zoh_step`, the digital loop's exact step with the same input. For a scheme of
-    order p against this map, the errors fall like h^(p+1).
+    """A scheme's one-step error against the digital loop's exact step (:func:`zoh_step`).
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+        The scheme (the model).
+    xi, mu : array-like
+        The state ξ_k and the input μ_k, the same for the scheme and the plant.
+    hs : array-like
+        The steps.
+    params : mapping, optional
+
+    Returns
+    -------
+    numpy.ndarray
+        ‖ξ̂_{k+1} − ξ_{k+1}‖∞ for each h; for a scheme of order p for this map, they fall like
+        h^(p+1).
+
+    Raises
+    ------
+    InvalidInputError
+        Not a DiscreteSystem (and the errors of ``DiscreteSystem.step`` and :func:`zoh_step`).
 
     Examples
     --------
