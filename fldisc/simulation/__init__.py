@@ -10,8 +10,9 @@
   (``stability``);
 - :func:`digital_loop`, :func:`zoh_step`, :func:`prediction_error`: the digital controller on the
   continuous plant, in generated C (``digital``);
-- :func:`design_law`, :func:`discrete_gain`, :func:`largest_converging_step`, :func:`basin`:
-  discrete designs in z and what they do on a loop (``designs``).
+- :func:`design_law`, :func:`discrete_gain`: discrete designs in z (``designs``);
+  :func:`outcomes`, :func:`largest_converging_step`, :func:`basin`: how far a controller carries
+  on a loop (``basins``).
 """
 
 from .accuracy import (ConvergenceStudy, controller_for_reference, convergence_study, global_error,
@@ -22,8 +23,8 @@ from .references import LOOPS, REF_ATOL, REF_RTOL, exact_step, reference_traject
 from .stability import closed_loop_eigenvalues, closed_loop_matrix, largest_stable_step, spectral_radius
 from .trajectory import Failure, Trajectory
 from .digital import digital_loop, prediction_error, zoh_step
-from .designs import (DESIGNS, OUTCOMES, Basin, StepLimit, basin, chain_gain, design_law, discrete_gain,
-                      horizon_for, largest_converging_step, lqr_gain, outcomes)
+from .designs import DESIGNS, chain_gain, design_law, discrete_gain, lqr_gain
+from .basins import OUTCOMES, Basin, StepLimit, basin, horizon_for, largest_converging_step, outcomes
 
 __all__ = ["Basin", "DESIGNS", "OUTCOMES", "StepLimit", "basin", "chain_gain", "design_law", "digital_loop",
            "discrete_gain", "horizon_for", "largest_converging_step", "lqr_gain", "outcomes", "prediction_error",
