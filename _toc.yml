@@ -13,6 +13,7 @@ chapters:
   - file: book/06_simulation
   - file: book/07_gallery
   - file: book/08_your_own_system
+  - file: book/09_sampled_data
   - file: book/10_higher_order
   - file: book/errata
   - file: book/bibliography
