@@ -12,7 +12,7 @@ from fldisc.errors import (DimensionError, DivergenceError, HorizonError, Invali
 from fldisc.simulation import (Basin, LinearLaw, TrackingLaw, basin, chain_gain, closed_loop_matrix, design_law,
                                digital_loop, discrete_gain, exact_step, global_error, horizon_for,
                                largest_converging_step, lqr_gain, observed_order, outcomes, prediction_error,
-                               reference_trajectory, simulate, zoh_step)
+                               reference_trajectory, zoh_step)
 from fldisc.simulation import digital as digital_module
 
 Q, R = np.eye(5), 0.01 * np.eye(2)

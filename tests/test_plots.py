@@ -28,6 +28,7 @@ import sympy as sp  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from fldisc import plots  # noqa: E402
+from fldisc.plots import mathtext  # noqa: E402
 from fldisc.simulation import closed_loop_eigenvalues  # noqa: E402
 
 #: The widest PNG that the rendered book shows at its natural size (its text column is 676 px
@@ -97,17 +98,17 @@ def test_math_lines_breaks_a_long_sum_and_keeps_a_short_one():
     tex = plots.math_lines("z", long_sum, width=40)
     assert tex.startswith(r"\begin{aligned}z &= ") and tex.endswith(r"\end{aligned}")
     lines = tex[len(r"\begin{aligned}"):-len(r"\end{aligned}")].split(r" \\ ")
-    assert len(lines) > 2 and all(plots._latex_width(line) <= 42 for line in lines)
+    assert len(lines) > 2 and all(mathtext._latex_width(line) <= 42 for line in lines)
     # the pieces, signs included, are the terms of the sum
     joined = "".join(line.replace("&= ", "").replace(r"&\quad ", "") for line in lines)
     assert all(sp.latex(sp.Symbol(f"a_{k}")) in joined for k in range(30))
-    assert plots._latex_width(r"\frac{a + b + c}{d}") == pytest.approx(6.6)   # the wider part, two operators
-    assert plots._latex_width(r"x^{2}") == pytest.approx(1.7)
+    assert mathtext._latex_width(r"\frac{a + b + c}{d}") == pytest.approx(6.6)   # the wider part, two operators
+    assert mathtext._latex_width(r"x^{2}") == pytest.approx(1.7)
     rows = plots.math_lines("z", long_sum, width=40, aligned=False)       # rows for a larger aligned block
     assert rows.startswith("z &= ") and "aligned" not in rows and rows.count(r" \\ ") == len(lines) - 1
     assert plots.math_lines("z", x + y, aligned=False) == "z &= x + y"
 
 
 def test_the_docstring_examples_of_plots_run():
-    result = doctest.testmod(plots)
+    result = doctest.testmod(mathtext)
     assert result.failed == 0 and result.attempted > 0

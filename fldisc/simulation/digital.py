@@ -41,7 +41,7 @@ from scipy.integrate import solve_ivp
 from .._singular import SINGULAR_TOL
 from ..errors import ConvergenceError, DomainError, InvalidInputError, SingularPointError
 from ..numeric.ccode import CompilerUnavailable, build, c_function, compiler
-from ..schemes import DiscreteSystem, FLScheme, step_value
+from ..schemes import DiscreteSystem, step_value
 from ..systems import ControlAffineSystem, ExtendedSystem
 from .kernel import _LONG, STATUS, _ptr
 from .laws import Law, loop_params, resolve, theta_of, uses_scheme_feedback

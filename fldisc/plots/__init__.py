@@ -1,0 +1,39 @@
+"""Figures of the book.
+
+Every function here builds a new :class:`matplotlib.figure.Figure` and returns it; nothing goes
+through ``matplotlib.pyplot``, so no global figure state is created or left behind. The figures
+are of the class :class:`BookFigure`, which renders itself as PNG in Jupyter (and hence in the
+built book) when it is the value of a cell, without ``%matplotlib inline``.
+
+- :func:`sign_regions_plot`: where a scalar function (a factor of the singular set) is positive,
+  negative or zero, in a plane of two coordinates with the others fixed;
+- :func:`order_plot`: local (or global) error against the step size, log–log, with the fitted
+  slope of each curve in its legend entry and dashed reference slopes;
+- the simulation figures of the paper (``fig:state_ex1``, ``fig:control_ex1``,
+  ``fig:error_ex1``): :func:`states_plot`, :func:`controls_plot`, :func:`error_plot`, their small
+  multiples over h, the explorer's figure and the eigenvalues of the discrete loop;
+- the gallery's figures: :func:`path_plot` (paths in a plane and a tracking error) and
+  :func:`comparison_plot` (outputs and errors of several runs);
+- :func:`math_lines`: a long sympy sum as LaTeX broken over several aligned lines, for displays
+  that have to fit the book's text column.
+
+Every figure is at most :data:`COLUMN_WIDTH` inches wide: at :data:`DPI` it is then shown at its
+natural size in the book's text column (about 680 px at a 1280 px window), so that its labels
+keep the size they were drawn at. States, controls and errors have colours of their own
+(:data:`STATE_COLORS`, :data:`CONTROL_COLORS`, :data:`ERROR_COLOR`), so that a figure that shows
+several of them can be read from its legends.
+"""
+
+from .analysis import eigenvalue_plot, order_plot, sign_regions_plot
+from .figure import COLUMN_WIDTH, CONTROL_COLORS, DPI, ERROR_COLOR, STATE_COLORS, BookFigure
+from .gallery import RUN_STYLES, comparison_plot, path_plot
+from .mathtext import math_lines
+from .studies import OUTCOME_COLORS, WORK_MARKERS, basin_plot, work_precision_plot
+from .trajectories import (controls_plot, draw_explorer, error_plot, explorer_figure, explorer_png, small_multiples,
+                           states_plot, symbol_labels)
+
+__all__ = ["COLUMN_WIDTH", "CONTROL_COLORS", "DPI", "ERROR_COLOR", "OUTCOME_COLORS", "RUN_STYLES", "STATE_COLORS",
+           "WORK_MARKERS", "BookFigure", "basin_plot", "comparison_plot", "controls_plot", "draw_explorer",
+           "eigenvalue_plot", "error_plot", "explorer_figure", "explorer_png", "math_lines", "order_plot",
+           "path_plot", "sign_regions_plot", "small_multiples", "states_plot", "symbol_labels",
+           "work_precision_plot"]
