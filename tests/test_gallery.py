@@ -22,8 +22,10 @@ def test_static_fl_test_stops_at_full_rank(monkeypatch):
     trigonometric entries), and the steps 2, 3 record G_j = TX."""
     ex = fd.examples.two_link_arm()
     calls = []
-    real_ad = fd.linearization.ad
-    monkeypatch.setattr(fd.linearization, "ad", lambda *a, **k: calls.append(1) or real_ad(*a, **k))
+    from fldisc.linearization import static
+
+    real_ad = static.ad
+    monkeypatch.setattr(static, "ad", lambda *a, **k: calls.append(1) or real_ad(*a, **k))
     v = fd.static_fl_test(ex.system)
     assert v and [s["rank"] for s in v.steps] == [2, 4, 4, 4] and len(calls) == 2   # ad_f g_1, ad_f g_2
     assert all(bool(s["involutive"]) for s in v.steps[:3])
