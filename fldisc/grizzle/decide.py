@@ -1,0 +1,223 @@
+"""The verdict of the pointwise path: the recursion over the chains, the check at the operating
+point, and the witness of a failure."""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+from .._sym import simplify_zero
+from ..errors import UndecidedError
+from ..verdict import Verdict
+from .arith import ModPrime, OutsideDomain, Rationals, Reals
+from .pointwise import CHAINS, Chain, PointwiseRun, Programs, choose_arithmetic, sympy_point
+from .problem import Problem
+from .progress import Reporter
+from .records import GrizzleStep, Witness
+from .symbolic import SymbolicTrack
+
+SECTION = ("pointwise: the 1-jet of D_(i+1) at the image of the chain point, through the section "
+           "σ(y) = (x(y), u_i) of F (its derivative from (∂F/∂x)⁻¹; σ itself is never formed)")
+
+
+class OperatingPoint:
+    """Ranks of Δ_i, Δ_i + K and K at the operating point (x, u) = (at, u0), h generic.
+
+    D_i(at) needs a point over ``at`` and D_(i−1) there, and so on: a backward chain of
+    preimages q_j (Q(q_j) = ψ(x_j)), with u = u0. At an equilibrium (Q(at, u0) = ψ(at) for every
+    h) the chain stays at the point and the arithmetic is the test's own (exact for rational
+    schemes); otherwise each preimage is found by Newton's method in floating point."""
+
+    def __init__(self, pb: Problem, progs: Programs):
+        self.pb = pb
+        op = pb.op
+        at = [op[s] for s in pb.x]
+        resid = (sp.Matrix(pb.Q).xreplace(op) - sp.Matrix(pb.psi).xreplace(dict(zip(pb.x, at))))
+        self.equilibrium = all(simplify_zero(e) == 0 for e in resid)
+        if self.equilibrium:
+            self.progs = progs
+        else:
+            self.progs = progs if isinstance(progs.A, Reals) else Programs(pb, Reals())
+        A = self.progs.A
+        self.g = Chain(pb, self.progs, 4242).g
+        self.u0 = [A.number(_fraction(op[s])) for s in pb.u]
+        self.xs = [[A.number(_fraction(v)) for v in at]]
+
+    def _preimage(self, j: int):
+        """x_(j+1) with Q(x_(j+1), u0) = ψ(x_j) (Newton from x_j)."""
+        pb, A = self.pb, self.progs.A
+        n = pb.n
+        if self.equilibrium:
+            return self.xs[0]
+        x_j = self.xs[j]
+        target = A.array(self._psi(x_j)[0])
+        y = np.array(x_j, dtype=object)
+        for _ in range(60):
+            vals, J, _ = self.progs.Q1(list(y) + self.u0, self.g)
+            step = A.solve(A.array(J)[:, :n], (A.array(vals) - target).reshape(n, 1))[:, 0]
+            y = y - step
+            if max(abs(e) for e in step) <= A.ctx.mpf(10) ** (-(A.dps - 8)) * (1 + max(abs(e) for e in y)):
+                return list(y)
+        raise UndecidedError(f"{pb.name}: no preimage of the operating point under the scheme was found "
+                             f"(Newton's method did not converge); the ranks there cannot be confirmed")
+
+    def _psi(self, x):
+        A = self.progs.A
+        if self.progs.identity:
+            return list(x), A.eye(self.pb.n)
+        vals, J, _ = self.progs.psi1(list(x), self.g)
+        return vals, A.array(J)
+
+    def _D(self, i: int, j: int):
+        """The values of D_i at x_j (columns), from D_(i−1) at x_(j+1)."""
+        pb, A = self.pb, self.progs.A
+        n, m = pb.n, pb.m
+        if i == 0:
+            return A.zeros(n, 0)
+        while len(self.xs) <= j + 1:
+            self.xs.append(self._preimage(len(self.xs) - 1))
+        prev = self._D(i - 1, j + 1)
+        _, J, _ = self.progs.Q1(list(self.xs[j + 1]) + self.u0, self.g)
+        W = A.array(J) @ self._delta(prev)
+        cols = A.independent_columns(W)
+        _, G = self._psi(self.xs[j])
+        return A.solve(G, W[:, cols]) if cols else A.zeros(n, 0)
+
+    def _delta(self, D):
+        pb, A = self.pb, self.progs.A
+        n, m = pb.n, pb.m
+        out = A.zeros(n + m, m + D.shape[1])
+        for k in range(m):
+            out[n + k, k] = A.number(1)
+        out[:n, m:] = D
+        return out
+
+    def ranks(self, i: int) -> tuple[int, int, int]:
+        A = self.progs.A
+        n = self.pb.n
+        try:
+            Delta = self._delta(self._D(i, 0))
+            _, J, _ = self.progs.Q1(list(self.xs[0]) + self.u0, self.g)
+        except OutsideDomain as exc:
+            raise UndecidedError(f"{self.pb.name}: the scheme is not defined at the operating point ({exc})")
+        Q1 = A.array(J)
+        piv = A.independent_columns(Q1)
+        dim_K = Q1.shape[1] - len(piv)
+        free = [k for k in range(Q1.shape[1]) if k not in piv]
+        K = A.zeros(Q1.shape[1], len(free))
+        if free:
+            top = A.solve(Q1[:, piv], Q1[:, free]) if len(piv) == n else None
+            for c, f in enumerate(free):
+                K[f, c] = A.number(1)
+                if top is not None:
+                    for r, pr in enumerate(piv):
+                        K[pr, c] = -top[r, c]
+        r_delta = len(A.independent_columns(Delta))
+        r_sum = len(A.independent_columns(np.concatenate([Delta, K], axis=1)))
+        return r_delta, r_sum, dim_K
+
+
+def _fraction(v):
+    from fractions import Fraction
+
+    v = sp.nsimplify(v) if not isinstance(v, sp.Rational) else v
+    if not v.is_Rational:
+        raise UndecidedError(f"the operating point coordinate {v} is not a rational number")
+    return Fraction(int(v.p), int(v.q))
+
+
+def _witness_point(pb: Problem, i: int, pair: tuple, chain_point, A):
+    """(point, value, how) for a bracket that leaves Δ_i + K: a rational point when the scheme is
+    rational and the chain's numbers stay small, else a floating-point one."""
+    candidates = []
+    if isinstance(A, ModPrime):
+        candidates = [Rationals(), Reals()]
+    elif chain_point is not None:
+        return chain_point
+    for arith in candidates:
+        progs = Programs(pb, arith)
+        for t in range(6):
+            chain = Chain(pb, progs, 7919 + t)
+            try:
+                for j in range(i):
+                    chain.step(j)
+                res = chain.step(i)
+            except (OutsideDomain, OverflowError):
+                continue
+            if res.failing is not None and res.failing[:2] == pair:
+                return (sympy_point(arith, res.point), sp.Matrix([arith.to_sympy(v) for v in res.failing[2]]),
+                        arith.description)
+    return None, None, "no real point found (the decision was made in the prime field)"
+
+
+def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int = 0) -> Verdict:
+    """Grizzle's test decided along chains of random points (see :mod:`fldisc.grizzle.pointwise`)."""
+    n, m = pb.n, pb.m
+    report = Reporter(progress, n + 1, f"grizzle_test {pb.name}")
+    try:
+        report(0, "compiling the jets of the scheme")
+        A = choose_arithmetic(pb)
+        progs = Programs(pb, A)
+        run = PointwiseRun(pb, progs, chains, seed)
+        track = SymbolicTrack(pb)
+        opcheck = OperatingPoint(pb, progs) if pb.op is not None else None
+        how = f"pointwise path: {A.description}; {chains} independent chains of points, generic ranks kept"
+        steps: list[GrizzleStep] = []
+        dim_prev = 0
+        for i in range(n + 1):
+            report(i, f"step {i}: Δ_{i} + K at the chain points")
+            res, keep = run.step(i)
+            if i == 0 and res.rank_DF < n:
+                return Verdict(False, f"{pb.name}: F is not a submersion (generic rank DF = {res.rank_DF} < n = {n}); "
+                                      f"a feedback-linearizable system is one (rank[A B] = n for a controllable "
+                                      f"pair), so it is not feedback linearizable ({how})",
+                               witness=("rank DF", res.rank_DF))
+            dim_Delta, dim_sum, dim_K = res.dims
+            labels = tuple(f"∂/∂{s}" for s in pb.u) + tuple(f"D{i},{j + 1}" for j in range(dim_prev))
+            S_labels = labels + tuple(f"K{j + 1}" for j in range(dim_K))
+            point = sympy_point(A, res.point) if not isinstance(A, ModPrime) else dict(res.point)
+            data = dict(i=i, Delta_labels=labels, dim_Delta=dim_Delta, dim_sum=dim_sum,
+                        dim_intersection=dim_Delta + dim_K - dim_sum, point=point, track=track)
+            if opcheck is not None:
+                r_op = opcheck.ranks(i)
+                for name, r, r0 in zip(("Δ", "Δ + K", "K"), (dim_Delta, dim_sum, dim_K), r_op):
+                    if r0 != r:
+                        steps.append(GrizzleStep(**data))
+                        return Verdict(False, f"{pb.name}: at step {i}, {name} has rank {r0} at the operating "
+                                              f"point instead of its generic rank {r}: the dimension of "
+                                              f"Δ_{i} ∩ K is not constant there ({how})",
+                                       witness={"step": i, "point": pb.op}, steps=tuple(steps))
+            if res.failing is not None:
+                ca, cb, _ = res.failing
+                fields = (S_labels[ca], S_labels[cb])
+                chain_pt = None
+                if isinstance(A, Reals):
+                    chain_pt = (point, sp.Matrix([A.to_sympy(v) for v in res.failing[2]]), A.description)
+                report(i, f"step {i}: a real point for the witness")
+                wpoint, value, wdesc = _witness_point(pb, i, (ca, cb), chain_pt, A)
+                a_pos, b_pos = res.basis.index(ca), res.basis.index(cb)
+                inv = Verdict(False, f"[X{a_pos}, X{b_pos}] is not in the distribution ({how})")
+                steps.append(GrizzleStep(**data, sum_involutive=inv))
+                witness = Witness({"step": i, "fields": fields, "columns": (ca, cb), "point": wpoint,
+                                   "value": value, "arithmetic": wdesc},
+                                  lambda key, i=i, ca=ca, cb=cb: track.bracket_part(i, ca, cb, key))
+                return Verdict(False, f"{pb.name} is not feedback linearizable: at step {i}, Δ_{i} + K is not "
+                                      f"involutive: [{fields[0]}, {fields[1]}] leaves it ({how}; a point where it "
+                                      f"does is in the witness)", witness=witness, steps=tuple(steps))
+            r = len(res.basis)
+            inv = Verdict(True, f"all {r * (r - 1) // 2} brackets of a basis of {r} fields lie in Δ_{i} + K at "
+                                f"the chain points ({how})")
+            steps.append(GrizzleStep(**data, sum_involutive=inv, dim_D_next=res.dim_next, section=SECTION))
+            if res.dim_next == n:
+                return Verdict(True, f"{pb.name} is feedback linearizable: Δ_j + K involutive with constant "
+                                     f"Δ_j ∩ K for j ≤ {i}, and D_{i + 1} = TX ({how}"
+                                     f"{'; confirmed at the operating point' if opcheck is not None else ''})",
+                               steps=tuple(steps))
+            if res.dim_next <= dim_prev:
+                return Verdict(False, f"{pb.name} is not feedback linearizable: the sequence stops growing at "
+                                      f"dim D_{i + 1} = {res.dim_next} < n = {n} ({how})",
+                               witness={"step": i, "dim": res.dim_next}, steps=tuple(steps))
+            dim_prev = res.dim_next
+        raise AssertionError("unreachable: the dimensions grow at every step")  # pragma: no cover
+    finally:
+        report.close()

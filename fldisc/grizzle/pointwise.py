@@ -1,0 +1,330 @@
+"""Grizzle's test decided at points: the default path (``method="pointwise"``).
+
+Every requirement of the recursion is a statement about values and *first* derivatives of the
+spanning fields at a point: ranks need values, and whether [a, b] lies in Δ_i + K needs a, b and
+their derivatives. The first derivatives of D_(i+1) at y = F(p) follow from those of Δ_i at p and
+the second derivatives of F at p, through the section σ(y') = (x(y'), u) of F through p — its
+derivative is the inverse of ∂F/∂x, so the section itself is never formed. First-order jets
+therefore propagate along a *chain* of points, chosen forwards so that no equation has to be
+solved: a random point p_0 = (x_0, u_0), then x_1 = F(p_0) with a random input u_1, and so on
+(for a scheme in a chart, ψ(x_(i+1)) = Q(p_i) is solved by Newton's method). Because F is a
+submersion, the image of a random point is as random as the point: an identity that fails on an
+open set fails at the chain's points with probability one.
+
+At step i, with p = p_i, Q's jets (value, Jacobian DQ, Hessian) at p, and the 1-jet (V, dV) of a
+basis of D_i at x_i:
+
+- K: the rref nullspace basis of DQ (pivots P, free columns f): v_P = −A⁻¹ DQ_f with A = DQ_P;
+  its derivative ∂_j v_P = −A⁻¹ (∂_j DQ) v;
+- Δ_i = [∂_u, (V; 0)] and S_i = Δ_i + K; dimensions are ranks at p (greedy basis, in order);
+- involutivity: for basis fields a, b of S_i, [a, b](p) = (∂b)a − (∂a)b must lie in S_i(p);
+- push-forward: W = DQ·Δ_i, its canonical basis C = W_s (W_s[R, :])⁻¹ (R the pivot rows: the
+  reduced row-echelon basis the symbolic path also uses), ∂C = (∂W_s − C ∂W_s[R, :]) (W_s[R, :])⁻¹;
+- D_(i+1) at y with ψ(y) = Q(p): V' = Dψ(y)⁻¹ C and ∂V' = Dψ(y)⁻¹ (∂C·Dσ − ∂(Dψ)·V'), with the
+  section's derivative Dσ = [A⁻¹; 0]·Dψ(y).
+
+The bases are the ones the symbolic path builds, so the records and the witness name the same
+fields. The dimensions and the first failing bracket are the generic ones with probability one;
+two independent chains are run and the generic (largest) ranks kept. Exact modular arithmetic is
+used when the scheme is explicit and rational, else mpmath floating point (see
+:mod:`fldisc.grizzle.arith`). The approach — generic ranks by exact evaluation at random points
+of a rational map, justified by Schwartz–Zippel — is the one of the probabilistic algorithms for
+accessibility and linearizability tests in computer algebra :cite:`schwartz1980fast,zippel1979probabilistic`;
+the recursion is Grizzle's :cite:`grizzle1986feedback` as the paper's appendix applies it.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import sympy as sp
+
+from ..errors import UndecidedError
+from .arith import Arithmetic, ModPrime, OutsideDomain, Rationals, Reals
+from .jets import JetProgram, is_rational_program
+from .problem import Problem
+
+#: Independent chains of random points per test.
+CHAINS = 2
+#: Fresh starts a chain may take when it leaves the domain of the scheme.
+RESTARTS = 40
+
+
+class Programs:
+    """The compiled jets of Q (order 2), of ψ (order 2 for the derivative of Dψ, order 1 for
+    Newton) in one arithmetic."""
+
+    def __init__(self, pb: Problem, arithmetic: Arithmetic):
+        self.A = arithmetic
+        self.Q = JetProgram(list(pb.Q), pb.coords, pb.generic, arithmetic, 2, "Q")
+        self.identity = pb.psi_is_identity
+        if not self.identity:
+            self.psi = JetProgram(list(pb.psi), pb.x, pb.generic, arithmetic, 2, "psi")
+            self.psi1 = JetProgram(list(pb.psi), pb.x, pb.generic, arithmetic, 1, "psi1")
+        self.Q1 = JetProgram(list(pb.Q), pb.coords, pb.generic, arithmetic, 1, "Q1")
+
+
+def choose_arithmetic(pb: Problem) -> Arithmetic:
+    if pb.psi_is_identity and is_rational_program(list(pb.Q), pb.symbols):
+        return ModPrime()
+    return Reals()
+
+
+@dataclass
+class PointStep:
+    """What one chain found at one step."""
+
+    rank_DF: int
+    dims: tuple = ()          # (dim Δ, dim Δ + K, dim K)
+    basis: tuple = ()         # greedy basis of S = Δ + K (column indices)
+    failing: tuple | None = None  # (column a, column b, bracket value)
+    dim_next: int = 0
+    point: dict | None = None
+
+
+class Chain:
+    """One chain of random points p_0, p_1, … with its samples of h and the parameters."""
+
+    def __init__(self, pb: Problem, progs: Programs, seed: int):
+        self.pb, self.progs, self.A = pb, progs, progs.A
+        self.seed = seed
+        self.rng = random.Random(seed)
+        A, rng = self.A, self.rng
+        op = pb.op or {}
+        self.g = []
+        for s in pb.generic:
+            if s == pb.dsys.h and isinstance(A, Reals):
+                self.g.append(A.ctx.mpf(rng.uniform(0.05, 0.3)))  # small: Newton for ψ⁻¹ converges
+            elif s == pb.dsys.h and isinstance(A, Rationals):
+                self.g.append(Fraction(rng.randint(1, 30), 100))  # small: a readable witness point
+            else:
+                self.g.append(A.random(rng, positive=bool(s.is_positive) or isinstance(A, Reals)))
+        self.p = [self._sample(s, op.get(s)) for s in pb.coords]
+        n = pb.n
+        self.V = A.zeros(n, 0)
+        self.dV = A.zeros(n, 0, n)
+        self.done = False
+
+    def _sample(self, s, center):
+        A = self.A
+        if isinstance(A, Reals):
+            v = A.random(self.rng, positive=bool(s.is_positive or s.is_nonnegative),
+                         center=None if center is None else float(center))
+            if s.is_positive and v <= 0:
+                v = -v
+            return v
+        return A.random(self.rng, positive=bool(s.is_positive))
+
+    def point_dict(self) -> dict:
+        pb = self.pb
+        return dict(zip(pb.coords + pb.generic, list(self.p) + list(self.g)))
+
+    def step(self, i: int) -> PointStep:
+        """Decide step i at p_i and move to p_(i+1); OutsideDomain when the point is unusable."""
+        pb, A = self.pb, self.A
+        n, m, N = pb.n, pb.m, pb.n + pb.m
+        vals, J, H = self.progs.Q(self.p, self.g)
+        Q0, Q1, Q2 = A.array(vals), A.array(J), A.array(H)
+        piv = A.independent_columns(Q1)
+        if len(piv) < n:
+            return PointStep(rank_DF=len(piv), point=self.point_dict())
+        free = [k for k in range(N) if k not in piv]
+        Apiv = Q1[:, piv]
+        # the kernel K (rref nullspace basis) and its derivative
+        K = A.zeros(N, len(free))
+        top = A.solve(Apiv, Q1[:, free])
+        for c, f in enumerate(free):
+            K[f, c] = A.number(1)
+            for r, pr in enumerate(piv):
+                K[pr, c] = -top[r, c]
+        dK = A.zeros(N, len(free), N)
+        rhs = np.concatenate([Q2[:, :, j] @ K for j in range(N)], axis=1)
+        sol = A.solve(Apiv, rhs)
+        for j in range(N):
+            block = sol[:, j * len(free):(j + 1) * len(free)]
+            for r, pr in enumerate(piv):
+                dK[pr, :, j] = -block[r, :]
+        # Δ_i = [∂_u, (V; 0)] with its derivative
+        d = self.V.shape[1]
+        Delta = A.zeros(N, m + d)
+        dDelta = A.zeros(N, m + d, N)
+        for j in range(m):
+            Delta[n + j, j] = A.number(1)
+        Delta[:n, m:] = self.V
+        dDelta[:n, m:, :n] = self.dV
+        S = np.concatenate([Delta, K], axis=1)
+        dS = np.concatenate([dDelta, dK], axis=1)
+        dims = (len(A.independent_columns(Delta)), None, len(free))
+        basis = A.independent_columns(S)
+        dims = (dims[0], len(basis), dims[2])
+        out = PointStep(rank_DF=len(piv), dims=dims, basis=tuple(basis), point=self.point_dict())
+        out.failing = self._first_failing_bracket(S, dS, basis)
+        if out.failing is not None:
+            return out
+        # push forward: W = DQ Δ and its canonical basis C with derivative
+        W = Q1 @ Delta
+        R = A.independent_columns(W.T)
+        sel = A.independent_columns(W)
+        out.dim_next = len(R)
+        if len(R) == n or len(R) <= d:
+            return out
+        Ws = W[:, sel]
+        M = A.solve(Ws[R, :], A.eye(len(R)))
+        C = Ws @ M
+        dC = A.zeros(n, len(R), N)
+        for j in range(N):
+            dWs = Q2[:, :, j] @ Delta[:, sel] + Q1 @ dDelta[:, sel, j]
+            dC[:, :, j] = (dWs - C @ dWs[R, :]) @ M
+        # the next point y (ψ(y) = Q(p)) and D_(i+1) there
+        y, G, G2 = self._next_state(Q0)
+        Rinv = A.zeros(N, n)
+        Rinv[piv, :] = A.solve(Apiv, A.eye(n))
+        Dsig = Rinv @ G
+        V = A.solve(G, C)
+        dV = A.zeros(n, len(R), n)
+        for j in range(n):
+            rhs = np.stack([dC[:, k, :] @ Dsig[:, j] - G2[:, :, j] @ V[:, k] for k in range(len(R))], axis=1)
+            dV[:, :, j] = A.solve(G, rhs)
+        self.V, self.dV = V, dV
+        u_op = [(pb.op or {}).get(s) for s in pb.u]
+        self.p = list(y) + [self._sample(s, c) for s, c in zip(pb.u, u_op)]
+        return out
+
+    def _first_failing_bracket(self, S, dS, basis):
+        """The first pair of basis fields (in order) whose bracket leaves span S, or None."""
+        A = self.A
+        B = S[:, basis]
+        for a_pos in range(len(basis)):
+            for b_pos in range(a_pos + 1, len(basis)):
+                ca, cb = basis[a_pos], basis[b_pos]
+                t1, t2 = dS[:, cb, :] @ S[:, ca], dS[:, ca, :] @ S[:, cb]
+                br = t1 - t2
+                if isinstance(A, Reals):
+                    inside = A.in_span(B, br, scale=A.norm(t1) + A.norm(t2))
+                else:
+                    inside = A.in_span(B, br)
+                if not inside:
+                    return ca, cb, br
+        return None
+
+    def _next_state(self, Q0):
+        """y with ψ(y) = Q0 (y = Q0 for the identity chart), with Dψ(y) and its derivative."""
+        A, pb = self.A, self.pb
+        n = pb.n
+        if self.progs.identity:
+            return list(Q0), A.eye(n), A.zeros(n, n, n)
+        if not isinstance(A, Reals):  # pragma: no cover - exact arithmetic is only used for ψ = id
+            raise OutsideDomain("a chart needs Newton's method, which exact arithmetic does not have")
+        ctx = A.ctx
+        x = np.array(self.p[:n], dtype=object)
+        y = x.copy()
+        first = None
+        for _ in range(60):
+            vals, J, _ = self.progs.psi1(list(y), self.g)
+            step = A.solve(A.array(J), (A.array(vals) - Q0).reshape(n, 1))[:, 0]
+            y = y - step
+            size = max(abs(e) for e in step)
+            if first is None:
+                first = size
+            if size <= ctx.mpf(10) ** (-(A.dps - 8)) * (1 + max(abs(e) for e in y)):
+                break
+        else:
+            raise OutsideDomain("Newton's method for ψ(y) = Q(p) did not converge")
+        if max(abs(e) for e in (y - x)) > 10 * first + ctx.mpf(10) ** -20:
+            raise OutsideDomain("Newton's method for ψ(y) = Q(p) went to another branch of ψ⁻¹")
+        vals, J, H = self.progs.psi(list(y), self.g)
+        return list(y), A.array(J), A.array(H)
+
+
+def _combine(results: list[PointStep]) -> tuple[PointStep, list[int]]:
+    """The generic outcome of one step over the chains, and the chains that agree with it.
+
+    Ranks are lower semicontinuous, so the generic ones are the largest; the generic greedy basis
+    is the lexicographically first; a bracket that leaves S at a chain point of generic rank
+    leaves it generically, and the first such pair over the chains is the generic first pair.
+    """
+    key = max(results, key=lambda r: (r.rank_DF, r.dims))
+    keep = [k for k, r in enumerate(results) if (r.rank_DF, r.dims) == (key.rank_DF, key.dims)]
+    for k, r in enumerate(results):
+        if k not in keep and any(a > b for a, b in zip((r.rank_DF,) + r.dims, (key.rank_DF,) + key.dims)):
+            raise UndecidedError("the chains of random points disagree on the dimensions (a rank decision "
+                                 "is numerically unstable here); use method='symbolic'")
+    first_basis = min(results[k].basis for k in keep)
+    keep = [k for k in keep if results[k].basis == first_basis]
+    fails = [(results[k].failing[:2], k) for k in keep if results[k].failing is not None]
+    if fails:
+        pair, k = min(fails)
+        return results[k], [k]
+    dim_next = max(results[k].dim_next for k in keep)
+    keep = [k for k in keep if results[k].dim_next == dim_next]
+    return results[keep[0]], keep
+
+
+class PointwiseRun:
+    """Runs the chains in lockstep, restarting a chain that leaves the domain."""
+
+    def __init__(self, pb: Problem, progs: Programs, chains: int = CHAINS, seed: int = 0):
+        self.pb, self.progs = pb, progs
+        self.seeds = [seed + 1000 * k for k in range(chains)]
+        self.chains = [self._fresh(k) for k in range(chains)]
+        self.history: list[list[PointStep]] = [[] for _ in range(chains)]
+
+    def _fresh(self, k: int, upto: int = 0) -> Chain:
+        """A chain that has done steps 0 … upto − 1 (replayed after a restart)."""
+        last = None
+        for attempt in range(RESTARTS):
+            self.seeds[k] += 1
+            chain = Chain(self.pb, self.progs, self.seeds[k])
+            try:
+                hist = [chain.step(j) for j in range(upto)]
+            except OutsideDomain as exc:
+                last = exc
+                continue
+            if upto:
+                self.history[k] = hist
+            return chain
+        raise UndecidedError(f"{self.pb.name}: no chain of random points stays in the domain of the scheme "
+                             f"({last}); give an operating point `at` inside the domain") from None
+
+    def step(self, i: int) -> tuple[PointStep, list[int]]:
+        results = []
+        for k in range(len(self.chains)):
+            for attempt in range(RESTARTS):
+                try:
+                    res = self.chains[k].step(i)
+                    break
+                except OutsideDomain:
+                    self.chains[k] = self._fresh(k, upto=i)
+            else:
+                raise UndecidedError(f"{self.pb.name}: the chains of random points keep leaving the domain "
+                                     f"at step {i}")
+            self.history[k].append(res)
+            results.append(res)
+        return _combine(results)
+
+
+def sympy_point(A: Arithmetic, point: dict) -> dict:
+    return {s: A.to_sympy(v) for s, v in point.items()}
+
+
+def rational_witness(pb: Problem, i: int, pair: tuple, tries: int = 6):
+    """Redo steps 0 … i in exact rational arithmetic to find a rational point where the bracket
+    of the pair leaves Δ_i + K (for the book to check exactly); None when the numbers of the chain
+    grow too large."""
+    progs = Programs(pb, Rationals())
+    for t in range(tries):
+        chain = Chain(pb, progs, 7919 + t)
+        try:
+            for j in range(i):
+                chain.step(j)
+            res = chain.step(i)
+        except (OutsideDomain, OverflowError):
+            continue
+        if res.failing is not None and res.failing[:2] == pair:
+            A = progs.A
+            return (sympy_point(A, res.point), sp.Matrix([A.to_sympy(v) for v in res.failing[2]]),
+                    A.description)
+    return None
