@@ -251,7 +251,8 @@ def _real_values(val: sp.Matrix):
             return None
         if not (math.isfinite(c.real) and math.isfinite(c.imag)) or abs(c.imag) > 1e-30 * (1 + abs(c.real)):
             return None
-        out.append(mpmath.mpf(sp.N(sp.re(e), 45)))
+        with mpmath.workdps(45):  # created at the working precision, not the global 15 digits
+            out.append(mpmath.mpf(sp.N(sp.re(e), 45)))
     return out
 
 
