@@ -10,7 +10,7 @@ from .._sym import simplify_zero
 from ..errors import UndecidedError
 from ..verdict import Verdict
 from .arith import ModPrime, OutsideDomain, Rationals, Reals
-from .pointwise import CHAINS, Chain, PointwiseRun, Programs, choose_arithmetic, sympy_point
+from .pointwise import CHAINS, Chain, PointwiseRun, Programs, choose_arithmetic, newton_path, sympy_point
 from .problem import Problem
 from .progress import Reporter
 from .records import GrizzleStep, Witness
@@ -51,15 +51,16 @@ class OperatingPoint:
             return self.xs[0]
         x_j = self.xs[j]
         target = A.array(self._psi(x_j)[0])
-        y = np.array(x_j, dtype=object)
-        for _ in range(60):
-            vals, J, _ = self.progs.Q1(list(y) + self.u0, self.g)
-            step = A.solve(A.array(J)[:, :n], (A.array(vals) - target).reshape(n, 1))[:, 0]
-            y = y - step
-            if max(abs(e) for e in step) <= A.ctx.mpf(10) ** (-(A.dps - 8)) * (1 + max(abs(e) for e in y)):
-                return list(y)
-        raise UndecidedError(f"{pb.name}: no preimage of the operating point under the scheme was found "
-                             f"(Newton's method did not converge); the ranks there cannot be confirmed")
+
+        def fun(z):
+            vals, J, _ = self.progs.Q1(list(z) + self.u0, self.g)
+            return vals, [row[:n] for row in J], None
+
+        try:
+            return list(newton_path(A, fun, np.array(x_j, dtype=object), target))
+        except OutsideDomain:
+            raise UndecidedError(f"{pb.name}: no preimage of the operating point under the scheme was found "
+                                 f"(Newton's method did not converge); the ranks there cannot be confirmed")
 
     def _psi(self, x):
         A = self.progs.A

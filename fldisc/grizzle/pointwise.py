@@ -134,17 +134,16 @@ class Chain:
         free = [k for k in range(N) if k not in piv]
         Apiv = Q1[:, piv]
         # the kernel K (rref nullspace basis) and its derivative
+        Ainv = A.solve(Apiv, A.eye(n))
         K = A.zeros(N, len(free))
-        top = A.solve(Apiv, Q1[:, free])
+        top = Ainv @ Q1[:, free]
         for c, f in enumerate(free):
             K[f, c] = A.number(1)
             for r, pr in enumerate(piv):
                 K[pr, c] = -top[r, c]
         dK = A.zeros(N, len(free), N)
-        rhs = np.concatenate([Q2[:, :, j] @ K for j in range(N)], axis=1)
-        sol = A.solve(Apiv, rhs)
         for j in range(N):
-            block = sol[:, j * len(free):(j + 1) * len(free)]
+            block = Ainv @ (Q2[:, :, j] @ K)
             for r, pr in enumerate(piv):
                 dK[pr, :, j] = -block[r, :]
         # Δ_i = [∂_u, (V; 0)] with its derivative
@@ -181,13 +180,14 @@ class Chain:
         # the next point y (ψ(y) = Q(p)) and D_(i+1) there
         y, G, G2 = self._next_state(Q0)
         Rinv = A.zeros(N, n)
-        Rinv[piv, :] = A.solve(Apiv, A.eye(n))
+        Rinv[piv, :] = Ainv
         Dsig = Rinv @ G
-        V = A.solve(G, C)
+        Ginv = A.eye(n) if self.progs.identity else A.solve(G, A.eye(n))
+        V = Ginv @ C
         dV = A.zeros(n, len(R), n)
         for j in range(n):
             rhs = np.stack([dC[:, k, :] @ Dsig[:, j] - G2[:, :, j] @ V[:, k] for k in range(len(R))], axis=1)
-            dV[:, :, j] = A.solve(G, rhs)
+            dV[:, :, j] = Ginv @ rhs
         self.V, self.dV = V, dV
         u_op = [(pb.op or {}).get(s) for s in pb.u]
         self.p = list(y) + [self._sample(s, c) for s, c in zip(pb.u, u_op)]
@@ -218,25 +218,47 @@ class Chain:
             return list(Q0), A.eye(n), A.zeros(n, n, n)
         if not isinstance(A, Reals):  # pragma: no cover - exact arithmetic is only used for ψ = id
             raise OutsideDomain("a chart needs Newton's method, which exact arithmetic does not have")
-        ctx = A.ctx
-        x = np.array(self.p[:n], dtype=object)
-        y = x.copy()
-        first = None
-        for _ in range(60):
-            vals, J, _ = self.progs.psi1(list(y), self.g)
-            step = A.solve(A.array(J), (A.array(vals) - Q0).reshape(n, 1))[:, 0]
-            y = y - step
-            size = max(abs(e) for e in step)
-            if first is None:
-                first = size
-            if size <= ctx.mpf(10) ** (-(A.dps - 8)) * (1 + max(abs(e) for e in y)):
-                break
-        else:
-            raise OutsideDomain("Newton's method for ψ(y) = Q(p) did not converge")
-        if max(abs(e) for e in (y - x)) > 10 * first + ctx.mpf(10) ** -20:
-            raise OutsideDomain("Newton's method for ψ(y) = Q(p) went to another branch of ψ⁻¹")
+        y = newton_path(A, lambda z: self.progs.psi1(list(z), self.g), np.array(self.p[:n], dtype=object), Q0)
         vals, J, H = self.progs.psi(list(y), self.g)
         return list(y), A.array(J), A.array(H)
+
+
+def newton_path(A: Reals, fun, start, target, pieces: int = 4):
+    """y with fun(y)[0] = target, following the branch through ``start``: Newton's method along
+    the homotopy fun(y) = fun(start) + t (target − fun(start)), t = 1/pieces, 2/pieces, …, 1
+    (halving a piece where Newton fails), so that the solution is the one that moves continuously
+    from ``start`` — for a scheme in a chart, the x_(k+1) that tends to x_k as h → 0."""
+    ctx = A.ctx
+    y = np.array(start, dtype=object)
+    f0 = A.array(fun(y)[0])
+    t, dt = ctx.mpf(0), ctx.mpf(1) / pieces
+    loose = ctx.mpf(10) ** -12
+    while t < 1:
+        t_next = min(t + dt, ctx.mpf(1))
+        goal = f0 + (A.array(target) - f0) * t_next
+        z = _newton(A, fun, y, goal, loose if t_next < 1 else None)
+        if z is None:
+            dt /= 2
+            if dt < ctx.mpf(1) / 256:
+                raise OutsideDomain("Newton's method for ψ(y) = Q(p) did not converge along the path")
+            continue
+        y, t = z, t_next
+    return y
+
+
+def _newton(A: Reals, fun, y, goal, tol=None, iterations: int = 40):
+    ctx = A.ctx
+    tol = ctx.mpf(10) ** (-(A.dps - 8)) if tol is None else tol
+    for _ in range(iterations):
+        vals, J, _ = fun(y)
+        try:
+            step = A.solve(A.array(J), (A.array(vals) - goal).reshape(-1, 1))[:, 0]
+        except OutsideDomain:
+            return None
+        y = y - step
+        if max(abs(e) for e in step) <= tol * (1 + max(abs(e) for e in y)):
+            return y
+    return None
 
 
 def _combine(results: list[PointStep]) -> tuple[PointStep, list[int]]:
