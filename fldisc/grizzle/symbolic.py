@@ -21,10 +21,11 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .._sym import GENERIC_POINTS, generic_rank, random_rational_points, rank_at, rref_rows, solve_rational
+from .._sym import GENERIC_POINTS, generic_rank, random_rational_points, rank_at
 from ..errors import UndecidedError
 from ..geometry import Distribution, lie_bracket
 from ..verdict import Verdict
+from . import atoms
 from .problem import Problem, chart_form
 from .progress import Reporter
 from .records import GrizzleStep
@@ -36,11 +37,11 @@ def _kernel_fields(Q, x, u, symbols) -> list[sp.Matrix]:
     Q, x, u = sp.Matrix(Q), sp.Matrix(x), sp.Matrix(u)
     Qx, Qu = Q.jacobian(x), Q.jacobian(u)
     if generic_rank(Qx, symbols) == len(x):
-        top = solve_rational(Qx, -Qu)
+        top = atoms.solve(Qx, -Qu, symbols)
         fields = [sp.Matrix.vstack(top[:, j], sp.eye(len(u))[:, j]) for j in range(len(u))]
     else:
         fields = sp.Matrix.hstack(Qx, Qu).nullspace(simplify=sp.cancel)
-    return [f.applyfunc(sp.factor) for f in fields]
+    return [atoms.simplify(f, sp.factor) for f in fields]
 
 
 def kernel_distribution(dsys) -> Distribution:
@@ -78,9 +79,9 @@ def kernel_distribution(dsys) -> Distribution:
     return Distribution(_kernel_fields(Q, dsys.x, dsys.u, coords + params), coords, params)
 
 
-def _canonical_columns(P: sp.Matrix) -> list[sp.Matrix]:
+def _canonical_columns(P: sp.Matrix, symbols) -> list[sp.Matrix]:
     """A canonical basis of the column span of P: the nonzero rows of rref(Pᵀ), as columns."""
-    return [row.T.applyfunc(sp.cancel) for row in rref_rows(P.T)]
+    return [atoms.simplify(row.T, sp.cancel) for row in atoms.rref_rows(P.T, symbols)]
 
 
 def _is_rational(mat, symbols) -> bool:
@@ -121,7 +122,8 @@ class SymbolicTrack:
             prev = self.delta(i - 1)
             cols, section = _push_forward(self.problem, prev)
             Dpsi = sp.Matrix(self.problem.psi).jacobian(sp.Matrix(self.problem.x))
-            self._fields[i] = tuple(sp.ImmutableMatrix(c.applyfunc(sp.factor)) for c in _in_chart(Dpsi, cols))
+            self._fields[i] = tuple(sp.ImmutableMatrix(atoms.simplify(c, sp.factor))
+                                    for c in _in_chart(Dpsi, cols, self.problem.symbols))
             self._sections[i] = section
         return self._fields[i]
 
@@ -222,20 +224,20 @@ def symbolic_test(pb: Problem, progress=None) -> Verdict:
     raise AssertionError("unreachable: the dimensions grow at every step")  # pragma: no cover
 
 
-def _in_chart(Dpsi: sp.Matrix, cols) -> list[sp.Matrix]:
+def _in_chart(Dpsi: sp.Matrix, cols, symbols) -> list[sp.Matrix]:
     """Fields d with Dψ·d = c for each chart column c (d = c when ψ is the identity)."""
     if not cols:
         return []
     if Dpsi == sp.eye(Dpsi.rows):
         return list(cols)
-    sol = solve_rational(Dpsi, sp.Matrix.hstack(*cols))
+    sol = atoms.solve(Dpsi, sp.Matrix.hstack(*cols), symbols)
     return [sol[:, j] for j in range(sol.cols)]
 
 
 def _push_forward(pb: Problem, Delta: Distribution):
     """A basis of ψ_*(F_*(Δ)) in the chart, and how it was made (no section, or a section)."""
     P = sp.Matrix(pb.Q).jacobian(sp.Matrix(pb.coords)) * Delta.matrix
-    cols = _canonical_columns(P)
+    cols = _canonical_columns(P, pb.symbols)
     if not any(c.free_symbols & set(pb.coords) for c in cols):
         return cols, "constant in the chart on X × U: the same on every fibre, no section needed"
     return _push_with_section(pb, cols)
