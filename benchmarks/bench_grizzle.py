@@ -1,42 +1,135 @@
-"""Time Grizzle's test on the paper's Euler scheme and on the lifted (FL) scheme.
+"""Time Grizzle's test on every gallery system, for its Euler and its lifted forward scheme.
 
-Usage: python benchmarks/bench_grizzle.py [repeats]
+Usage::
 
-Each test runs in a fresh subprocess (so sympy's caches start cold), ``repeats`` times; the table
-gives the median and the range of the wall-clock times, and the verdicts. Targets (issue): Euler
-under 10 s, lifted under 60 s, on one core.
+    python benchmarks/bench_grizzle.py [--repeats 3] [--methods pointwise,symbolic]
+                                       [--timeout 600] [--only NAME ...] [--chains 2-10]
+
+Each test runs in a fresh subprocess (so sympy's caches start cold), pinned to one core with
+``taskset -c 0`` when it is available, ``repeats`` times; the table gives the median wall-clock
+time of ``fd.grizzle_test`` alone (building the scheme is not timed), the verdict and the number
+of steps. h stays symbolic (a positive Symbol named h, or dt for the lander, whose altitude is
+called h); the parameters stay generic. A run that exceeds ``timeout`` seconds is reported as
+"> timeout". Target of issue 8 (item 9): at most 10 s for every system with the default
+(pointwise) method. With both methods the last column says whether they agree (verdict, the
+dimensions at every step and the failing pair).
 """
 
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
 import statistics
 import subprocess
 import sys
 
-CODE = """
-import time, sympy as sp, fldisc as fd
-ex = fd.examples.paper_example()
-h = sp.Symbol('h', positive=True)
-scheme = (fd.euler_discretization(ex.extended, h) if '{which}' == 'euler' else
-          fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), h))
+CODE = r"""
+import json, sys, time, sympy as sp, fldisc as fd
+name, kind, method = sys.argv[1], sys.argv[2], sys.argv[3]
+if name.startswith("curved chain "):
+    ex = fd.examples.curved_chain(int(name.split()[-1]))
+else:
+    ex = fd.examples.GALLERY[name]()
+step = sp.Symbol("dt" if name == "lander" else "h", positive=True)
+scheme = ex.scheme(kind, step)
 t = time.perf_counter()
-verdict = fd.grizzle_test(scheme, at=ex.x0)
-print(time.perf_counter() - t, bool(verdict))
+v = fd.grizzle_test(scheme, method=method)
+dt = time.perf_counter() - t
+sig = [(s.dim_Delta, s.dim_sum, s.dim_intersection, s.dim_D_next,
+        None if s.sum_involutive is None else bool(s.sum_involutive)) for s in v.steps]
+w = v.witness
+if w is None:
+    wit = None
+elif hasattr(w, "keys"):
+    wit = [w["step"], list(w["fields"]) if "fields" in w else w.get("dim")]
+else:
+    wit = str(w)
+print(json.dumps({"time": dt, "holds": bool(v), "steps": len(v.steps), "sig": sig, "witness": wit}))
 """
 
-
-def run(which: str) -> tuple[float, bool]:
-    out = subprocess.run([sys.executable, "-c", CODE.format(which=which)], capture_output=True,
-                         text=True, check=True).stdout.split()
-    return float(out[0]), out[1] == "True"
+LINEARIZABLE = ["paper Example 1", "PVTOL", "unicycle", "kinematic car", "flexible joint", "two-link arm",
+                "two tanks", "lander", "two masses", "exp-sqrt chain"]
+EULER_ONLY = ["cart-pole", "ball and beam"]
 
 
-def main(repeats: int = 3) -> None:
-    print(f"{'scheme':<10} {'median [s]':>11} {'min [s]':>9} {'max [s]':>9}  verdict")
-    for which in ("euler", "lifted"):
-        results = [run(which) for _ in range(repeats)]
-        times = [t for t, _ in results]
-        print(f"{which:<10} {statistics.median(times):>11.2f} {min(times):>9.2f} {max(times):>9.2f}  "
-              f"{'linearizable' if results[0][1] else 'not linearizable'}")
+def run(name: str, kind: str, method: str, timeout: float) -> dict | None:
+    cmd = [sys.executable, "-c", CODE, name, kind, method]
+    if shutil.which("taskset"):
+        cmd = ["taskset", "-c", "0"] + cmd
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True, timeout=timeout).stdout
+    except subprocess.TimeoutExpired:
+        return None
+    except subprocess.CalledProcessError as exc:
+        return {"error": exc.stderr.strip().splitlines()[-1] if exc.stderr else "failed"}
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def measure(name, kind, method, repeats, timeout):
+    results = []
+    for _ in range(repeats):
+        r = run(name, kind, method, timeout)
+        if r is None or "error" in r:
+            return r
+        results.append(r)
+    out = dict(results[0])
+    out["time"] = statistics.median(r["time"] for r in results)
+    out["times"] = [r["time"] for r in results]
+    return out
+
+
+def cases(chains: range, only: list[str]):
+    names = LINEARIZABLE + [f"curved chain {n}" for n in chains]
+    for name in names:
+        for kind in ("euler", "lifted forward"):
+            yield name, kind
+    for name in EULER_ONLY:
+        yield name, "euler"
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--methods", default="pointwise")
+    ap.add_argument("--timeout", type=float, default=600.0)
+    ap.add_argument("--only", nargs="*", default=[])
+    ap.add_argument("--chains", default="2-10", help="lengths of the curved chains, e.g. 2-10")
+    args = ap.parse_args(argv)
+    lo, hi = (int(k) for k in args.chains.split("-"))
+    methods = args.methods.split(",")
+    head = f"{'system':<22} {'scheme':<15}"
+    for m in methods:
+        head += f" {m + ' [s]':>16} {'verdict':>16}"
+    if len(methods) > 1:
+        head += "  agree"
+    print(head)
+    print("-" * len(head))
+    for name, kind in cases(range(lo, hi + 1), args.only):
+        if args.only and not any(o.lower() in name.lower() for o in args.only):
+            continue
+        line = f"{name:<22} {kind:<15}"
+        got = []
+        for m in methods:
+            r = measure(name, kind, m, args.repeats, args.timeout)
+            got.append(r)
+            if r is None:
+                line += f" {'> ' + format(args.timeout, 'g'):>16} {'—':>16}"
+            elif "error" in r:
+                line += f" {'error':>16} {r['error'][:16]:>16}"
+            else:
+                verdict = ("holds" if r["holds"] else "fails") + f" ({r['steps']} st.)"
+                line += f" {r['time']:>16.2f} {verdict:>16}"
+        if len(methods) > 1:
+            ok = [g for g in got if g and "error" not in g]
+            if len(ok) == len(got):
+                same = all((g["holds"], g["sig"], g["witness"]) == (ok[0]["holds"], ok[0]["sig"], ok[0]["witness"])
+                           for g in ok)
+                line += "  " + ("yes" if same else "NO")
+            else:
+                line += "  —"
+        print(line, flush=True)
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3)
+    main()

@@ -152,7 +152,38 @@ def _witness_point(pb: Problem, i: int, pair: tuple, chain_point, A):
 
 
 def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int = 0) -> Verdict:
-    """Grizzle's test decided along chains of random points (see :mod:`fldisc.grizzle.pointwise`)."""
+    """Grizzle's test decided along chains of random points (see :mod:`fldisc.grizzle.pointwise`).
+
+    Parameters
+    ----------
+    pb : Problem
+        From :func:`~fldisc.grizzle.problem.prepare`.
+    progress : None, True or callable
+        See :mod:`fldisc.grizzle.progress`.
+    chains : int
+        Independent chains of random points (default 2).
+    seed : int
+        The seed of the first chain (the others follow from it): the verdict is reproducible.
+
+    Returns
+    -------
+    Verdict
+        As :func:`~fldisc.grizzle.grizzle_test` describes.
+
+    Raises
+    ------
+    UndecidedError
+        No chain of points stays in the domain of the scheme, or the chains disagree on a rank.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> from fldisc.grizzle.problem import prepare
+    >>> ex = fd.examples.unicycle()
+    >>> v = pointwise_test(prepare(ex.scheme("euler", sp.Symbol("h", positive=True))))
+    >>> bool(v), [s.dim_D_next for s in v.steps], "60-digit floating point" in v.reason
+    (True, [2, 4], True)
+    """
     n, m = pb.n, pb.m
     report = Reporter(progress, n + 1, f"grizzle_test {pb.name}")
     try:

@@ -31,7 +31,24 @@ from .arith import Arithmetic, OutsideDomain
 
 def is_rational_program(exprs, symbols) -> bool:
     """Whether every expression is a rational function of ``symbols`` with rational
-    coefficients (then exact arithmetic in a prime field can evaluate it)."""
+    coefficients (then exact arithmetic in a prime field can evaluate it).
+
+    Parameters
+    ----------
+    exprs : iterable of sympy expressions
+    symbols : iterable of sympy Symbols
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x, y = sp.symbols("x y")
+    >>> is_rational_program([x**2 / (1 + y), sp.Rational(1, 3) * x], [x, y]), is_rational_program([sp.sin(x)], [x])
+    (True, False)
+    """
     syms = set(symbols)
     for e in exprs:
         e = sp.sympify(e)
@@ -227,9 +244,40 @@ class JetProgram:
     """The value (order 0), Jacobian (order ≥ 1) and Hessian (order 2) of ``exprs`` with respect
     to ``coords``, compiled for one arithmetic; parameters are numbers passed at each call.
 
-    ``program(cvals, pvals)`` returns (values, J, H) as nested lists: values[i],
-    J[i][j] = ∂e_i/∂c_j, H[i][j][k] = ∂²e_i/∂c_j∂c_k (None for orders not computed). Raises
-    :class:`~fldisc.grizzle.arith.OutsideDomain` where an expression is not defined.
+    Parameters
+    ----------
+    exprs : sequence of sympy expressions
+    coords : sequence of Symbols
+        The variables of the derivatives.
+    params : sequence of Symbols
+        Further symbols, given as numbers at each call (not differentiated).
+    arithmetic : Arithmetic
+    order : {0, 1, 2}
+    name : str
+        The name of the generated function (in tracebacks).
+
+    Returns
+    -------
+    A callable ``program(cvals, pvals)`` → (values, J, H) as nested lists: values[i],
+    J[i][j] = ∂e_i/∂c_j, H[i][j][k] = ∂²e_i/∂c_j∂c_k (None for orders not computed).
+
+    Raises
+    ------
+    InvalidInputError
+        At construction, for a function the arithmetic cannot evaluate (a function of several
+        arguments, or anything non-rational in exact arithmetic).
+    OutsideDomain
+        At a call, where an expression is not defined (a pole, the root of a negative number).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.grizzle.arith import Rationals
+    >>> x, y, c = sp.symbols("x y c")
+    >>> A = Rationals()
+    >>> vals, J, H = JetProgram([c * x**2 * y], [x, y], [c], A)([A.number(2), A.number(3)], [A.number(5)])
+    >>> [int(v) for v in vals], [[int(v) for v in row] for row in J], [[int(v) for v in row] for row in H[0]]
+    ([60], [[60, 20]], [[30, 20], [20, 0]])
     """
 
     def __init__(self, exprs, coords, params, arithmetic: Arithmetic, order: int = 2, name: str = "Q"):

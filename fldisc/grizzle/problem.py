@@ -70,9 +70,40 @@ def chart_form(dsys, owner: str = "grizzle_test"):
 def prepare(dsys, at=None, u0=None, params=None, owner: str = "grizzle_test") -> Problem:
     """Check the arguments of :func:`~fldisc.grizzle.grizzle_test` and build the Problem.
 
-    Raises InvalidInputError (not a DiscreteSystem, an implicit scheme, a point that is not a
-    sequence of numbers), DimensionError (``at`` or ``u0`` of the wrong length), NonFiniteError
-    (NaN or infinity in them) and ParameterError (a missing or unknown parameter value).
+    Parameters
+    ----------
+    dsys, at, u0, params
+        As for :func:`~fldisc.grizzle.grizzle_test`.
+    owner : str
+        The name errors start with.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    InvalidInputError
+        Not a DiscreteSystem, an implicit scheme, a point that is not a sequence of numbers.
+    DimensionError
+        ``at`` or ``u0`` of the wrong length.
+    NonFiniteError
+        NaN or infinity in them.
+    ParameterError
+        A missing, unknown or non-finite parameter value.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> from fldisc.grizzle.problem import prepare
+    >>> ex = fd.examples.flexible_joint()
+    >>> pb = prepare(ex.scheme("euler", sp.Symbol("h", positive=True)), at=[0, 0, 0, 0], params={"k": 20})
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.ParameterError: grizzle_test(Euler scheme of flexible joint): no value for the parameter(s) I, J, MgL; pass params={'I': …, 'J': …, 'MgL': …}
+    >>> pb = prepare(ex.scheme("euler", sp.Symbol("h", positive=True)), at=[0, 0, 0, 0], params=dict(ex.params))
+    >>> pb.generic, pb.psi_is_identity, pb.op[pb.u[0]]
+    ((h,), True, 0)
     """
     Q, psi = chart_form(dsys, owner)
     who = f"{owner}({dsys.name})"

@@ -154,7 +154,34 @@ def _witness_point(S: Distribution, bracket, symbols, rank: int):
 
 
 def symbolic_test(pb: Problem, progress=None) -> Verdict:
-    """Grizzle's test computed symbolically (see the module docstring); the reference path."""
+    """Grizzle's test computed symbolically (see the module docstring); the reference path.
+
+    Parameters
+    ----------
+    pb : Problem
+        From :func:`~fldisc.grizzle.problem.prepare`.
+    progress : None, True or callable
+        See :mod:`fldisc.grizzle.progress`.
+
+    Returns
+    -------
+    Verdict
+        As :func:`~fldisc.grizzle.grizzle_test` describes; the records hold the symbolic objects.
+
+    Raises
+    ------
+    UndecidedError
+        A rank cannot be decided at any sampled point, or sympy finds no section of F.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> from fldisc.grizzle.problem import prepare
+    >>> ex = fd.examples.paper_example()
+    >>> v = symbolic_test(prepare(ex.scheme("euler", sp.Symbol("h", positive=True))))
+    >>> bool(v), v.witness["fields"], v.steps[1].Delta_labels
+    (False, ('D1,1', 'K1'), ('∂/∂mu1', '∂/∂mu2', 'D1,1', 'D1,2'))
+    """
     n, m = pb.n, pb.m
     coords, params, symbols = pb.coords, pb.generic, pb.symbols
     report = Reporter(progress, n + 1, f"grizzle_test (symbolic) {pb.name}")
