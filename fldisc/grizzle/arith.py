@@ -13,7 +13,9 @@ Three arithmetics, one interface (:class:`Arithmetic`):
 - :class:`Reals` — ``mpmath`` floating point with ``dps`` digits (default 60), for schemes with
   sin, cos, exp, sqrt or a chart ψ that must be inverted numerically. A column counts as
   dependent on others when its residual after orthogonal projection is below ``tol`` (default
-  10⁻³⁰) times its norm: about thirty digits of margin on either side.
+  10⁻³⁰) times the norm of the largest column: about thirty digits of margin on either side
+  (rounding leaves residuals near 10⁻⁵⁵; a genuine direction at a random point is far above
+  10⁻³⁰ unless the scheme is nearly singular there).
 
 Matrices are numpy object arrays of the arithmetic's numbers. Everything here is small (at most
 (n + m) × (n + m)), so plain Gauss–Jordan and Gram–Schmidt are enough.
@@ -278,7 +280,7 @@ class Reals(Arithmetic):
         self.ctx.dps = dps
         self.tol = self.ctx.mpf(tol)
         self.description = (f"{dps}-digit floating point (mpmath) at random points; a column counts as "
-                            f"dependent when its residual is below {tol:.0e} of its norm")
+                            f"dependent when its residual is below {tol:.0e} of the largest column")
 
     def number(self, q):
         if isinstance(q, Fraction):
