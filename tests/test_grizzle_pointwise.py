@@ -4,7 +4,6 @@ chain (against the symbolic fields), witnesses at real points, the operating poi
 from fractions import Fraction
 
 import mpmath
-import numpy as np
 import pytest
 import sympy as sp
 
@@ -171,3 +170,22 @@ def test_records_build_symbolic_objects_on_access_only():
     assert "involutive=yes" in repr(step)
     with pytest.raises(AttributeError):
         step.dim_sum = 0
+
+
+def test_combining_chains_keeps_the_generic_outcome():
+    from fldisc.errors import UndecidedError
+    from fldisc.grizzle.pointwise import PointStep, _combine
+
+    good = PointStep(rank_DF=3, dims=(2, 4, 1), basis=(0, 1, 2, 3), dim_next=3)
+    special = PointStep(rank_DF=3, dims=(2, 3, 1), basis=(0, 1, 3), dim_next=2)
+    res, keep = _combine([special, good])
+    assert res is good and keep == [1]
+    later = PointStep(rank_DF=3, dims=(2, 4, 1), basis=(0, 1, 3, 4), dim_next=3)
+    assert _combine([later, good]) == (good, [1])                 # the lexicographically first basis
+    fail_late = PointStep(rank_DF=3, dims=(2, 4, 1), basis=(0, 1, 2, 3), failing=(1, 3, None))
+    fail_early = PointStep(rank_DF=3, dims=(2, 4, 1), basis=(0, 1, 2, 3), failing=(0, 2, None))
+    assert _combine([good, fail_late])[0] is fail_late             # a bracket that leaves, leaves
+    assert _combine([fail_late, fail_early])[0] is fail_early      # the first pair over the chains
+    odd = PointStep(rank_DF=3, dims=(3, 3, 1), basis=(0, 1, 2), dim_next=3)
+    with pytest.raises(UndecidedError, match="disagree"):
+        _combine([odd, good])

@@ -40,7 +40,6 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-import sympy as sp
 
 from ..errors import UndecidedError
 from .arith import Arithmetic, ModPrime, OutsideDomain, Rationals, Reals
@@ -106,7 +105,6 @@ class Chain:
         n = pb.n
         self.V = A.zeros(n, 0)
         self.dV = A.zeros(n, 0, n)
-        self.done = False
 
     def _sample(self, s, center):
         A = self.A
@@ -312,6 +310,8 @@ class PointwiseRun:
                              f"({last}); give an operating point `at` inside the domain") from None
 
     def step(self, i: int) -> tuple[PointStep, list[int]]:
+        """Step i on every chain; the generic outcome, and the chains that agree with it. A chain
+        whose point was special (lower ranks) is replaced by a fresh one for the next steps."""
         results = []
         for k in range(len(self.chains)):
             for attempt in range(RESTARTS):
@@ -325,28 +325,13 @@ class PointwiseRun:
                                      f"at step {i}")
             self.history[k].append(res)
             results.append(res)
-        return _combine(results)
+        res, keep = _combine(results)
+        if res.failing is None and res.dim_next not in (self.pb.n,):
+            for k in range(len(self.chains)):
+                if k not in keep:
+                    self.chains[k] = self._fresh(k, upto=i + 1)
+        return res, keep
 
 
 def sympy_point(A: Arithmetic, point: dict) -> dict:
     return {s: A.to_sympy(v) for s, v in point.items()}
-
-
-def rational_witness(pb: Problem, i: int, pair: tuple, tries: int = 6):
-    """Redo steps 0 … i in exact rational arithmetic to find a rational point where the bracket
-    of the pair leaves Δ_i + K (for the book to check exactly); None when the numbers of the chain
-    grow too large."""
-    progs = Programs(pb, Rationals())
-    for t in range(tries):
-        chain = Chain(pb, progs, 7919 + t)
-        try:
-            for j in range(i):
-                chain.step(j)
-            res = chain.step(i)
-        except (OutsideDomain, OverflowError):
-            continue
-        if res.failing is not None and res.failing[:2] == pair:
-            A = progs.A
-            return (sympy_point(A, res.point), sp.Matrix([A.to_sympy(v) for v in res.failing[2]]),
-                    A.description)
-    return None
