@@ -3,10 +3,10 @@
 Usage::
 
     python benchmarks/bench_grizzle.py [--repeats 3] [--methods pointwise,symbolic]
-                                       [--timeout 600] [--only NAME ...] [--chains 2-10]
+                                       [--timeout 600] [--only NAME ...] [--chains 2-10] [--cpu 0]
 
 Each test runs in a fresh subprocess (so sympy's caches start cold), pinned to one core with
-``taskset -c 0`` when it is available, ``repeats`` times; the table gives the median wall-clock
+``taskset -c CPU`` (default 0) when it is available, ``repeats`` times; the table gives the median wall-clock
 time of ``fd.grizzle_test`` alone (building the scheme is not timed), the verdict and the number
 of steps. h stays symbolic (a positive Symbol named h, or dt for the lander, whose altitude is
 called h); the parameters stay generic. A run that exceeds ``timeout`` seconds is reported as
@@ -53,10 +53,13 @@ LINEARIZABLE = ["paper Example 1", "PVTOL", "unicycle", "kinematic car", "flexib
 EULER_ONLY = ["cart-pole", "ball and beam"]
 
 
+CPU = "0"
+
+
 def run(name: str, kind: str, method: str, timeout: float) -> dict | None:
     cmd = [sys.executable, "-c", CODE, name, kind, method]
     if shutil.which("taskset"):
-        cmd = ["taskset", "-c", "0"] + cmd
+        cmd = ["taskset", "-c", CPU] + cmd
     try:
         out = subprocess.run(cmd, capture_output=True, text=True, check=True, timeout=timeout).stdout
     except subprocess.TimeoutExpired:
@@ -95,7 +98,10 @@ def main(argv=None) -> None:
     ap.add_argument("--timeout", type=float, default=600.0)
     ap.add_argument("--only", nargs="*", default=[])
     ap.add_argument("--chains", default="2-10", help="lengths of the curved chains, e.g. 2-10")
+    ap.add_argument("--cpu", default="0", help="the core taskset pins each run to")
     args = ap.parse_args(argv)
+    global CPU
+    CPU = args.cpu
     lo, hi = (int(k) for k in args.chains.split("-"))
     methods = args.methods.split(",")
     head = f"{'system':<22} {'scheme':<15}"

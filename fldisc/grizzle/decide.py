@@ -3,6 +3,8 @@ point, and the witness of a failure."""
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import sympy as sp
 
@@ -34,14 +36,25 @@ class OperatingPoint:
         at = [op[s] for s in pb.x]
         resid = (sp.Matrix(pb.Q).xreplace(op) - sp.Matrix(pb.psi).xreplace(dict(zip(pb.x, at))))
         self.equilibrium = all(simplify_zero(e) == 0 for e in resid)
-        if self.equilibrium:
+        rational = all(v.is_Rational for v in op.values())
+        if (self.equilibrium and rational) or isinstance(progs.A, Reals):
             self.progs = progs
         else:
-            self.progs = progs if isinstance(progs.A, Reals) else Programs(pb, Reals())
+            self.progs = Programs(pb, Reals())
         A = self.progs.A
         self.g = Chain(pb, self.progs, 4242).g
-        self.u0 = [A.number(_fraction(op[s])) for s in pb.u]
-        self.xs = [[A.number(_fraction(v)) for v in at]]
+        self.u0 = [self._number(op[s]) for s in pb.u]
+        self.xs = [[self._number(v) for v in at]]
+
+    @property
+    def where(self) -> str:
+        return "(" + ", ".join(f"{s} = {v}" for s, v in self.pb.op.items()) + ")"
+
+    def _number(self, v):
+        A = self.progs.A
+        if v.is_Rational:
+            return A.number(Fraction(int(v.p), int(v.q)))
+        return A.ctx.mpf(str(sp.N(v, A.dps + 10)))
 
     def _preimage(self, j: int):
         """x_(j+1) with Q(x_(j+1), u0) = ψ(x_j) (Newton from x_j)."""
@@ -59,8 +72,9 @@ class OperatingPoint:
         try:
             return list(newton_path(A, fun, np.array(x_j, dtype=object), target))
         except OutsideDomain:
-            raise UndecidedError(f"{pb.name}: no preimage of the operating point under the scheme was found "
-                                 f"(Newton's method did not converge); the ranks there cannot be confirmed")
+            raise UndecidedError(f"{pb.name}: no preimage of the operating point {self.where} under the scheme "
+                                 f"was found (Newton's method did not converge); the ranks there cannot be "
+                                 f"confirmed")
 
     def _psi(self, x):
         A = self.progs.A
@@ -100,7 +114,8 @@ class OperatingPoint:
             Delta = self._delta(self._D(i, 0))
             _, J, _ = self.progs.Q1(list(self.xs[0]) + self.u0, self.g)
         except OutsideDomain as exc:
-            raise UndecidedError(f"{self.pb.name}: the scheme is not defined at the operating point ({exc})")
+            raise UndecidedError(f"{self.pb.name}: the scheme is not defined at the operating point "
+                                 f"{self.where} ({exc})")
         Q1 = A.array(J)
         piv = A.independent_columns(Q1)
         dim_K = Q1.shape[1] - len(piv)
@@ -116,15 +131,6 @@ class OperatingPoint:
         r_delta = len(A.independent_columns(Delta))
         r_sum = len(A.independent_columns(np.concatenate([Delta, K], axis=1)))
         return r_delta, r_sum, dim_K
-
-
-def _fraction(v):
-    from fractions import Fraction
-
-    v = sp.nsimplify(v) if not isinstance(v, sp.Rational) else v
-    if not v.is_Rational:
-        raise UndecidedError(f"the operating point coordinate {v} is not a rational number")
-    return Fraction(int(v.p), int(v.q))
 
 
 def _witness_point(pb: Problem, i: int, pair: tuple, chain_point, A):
@@ -216,7 +222,7 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
                     if r0 != r:
                         steps.append(GrizzleStep(**data))
                         return Verdict(False, f"{pb.name}: at step {i}, {name} has rank {r0} at the operating "
-                                              f"point instead of its generic rank {r}: the dimension of "
+                                              f"point {opcheck.where} instead of its generic rank {r}: the dimension of "
                                               f"Δ_{i} ∩ K is not constant there ({how})",
                                        witness={"step": i, "point": pb.op}, steps=tuple(steps))
             if res.failing is not None:
