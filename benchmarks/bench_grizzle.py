@@ -33,9 +33,9 @@ else:
     ex = fd.examples.GALLERY[name]()
 step = sp.Symbol("dt" if name == "lander" else "h", positive=True)
 scheme = ex.scheme(kind, step)
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 v = fd.grizzle_test(scheme, method=method)
-dt = time.perf_counter() - t
+dt, dc = time.perf_counter() - t, time.process_time() - c
 sig = [(s.dim_Delta, s.dim_sum, s.dim_intersection, s.dim_D_next,
         None if s.sum_involutive is None else bool(s.sum_involutive)) for s in v.steps]
 w = v.witness
@@ -45,7 +45,7 @@ elif hasattr(w, "keys"):
     wit = [w["step"], list(w["fields"]) if "fields" in w else w.get("dim")]
 else:
     wit = str(w)
-print(json.dumps({"time": dt, "holds": bool(v), "steps": len(v.steps), "sig": sig, "witness": wit}))
+print(json.dumps({"time": dt, "cpu": dc, "holds": bool(v), "steps": len(v.steps), "sig": sig, "witness": wit}))
 """
 
 LINEARIZABLE = ["paper Example 1", "PVTOL", "unicycle", "kinematic car", "flexible joint", "two-link arm",
@@ -78,6 +78,7 @@ def measure(name, kind, method, repeats, timeout):
         results.append(r)
     out = dict(results[0])
     out["time"] = statistics.median(r["time"] for r in results)
+    out["cpu"] = statistics.median(r["cpu"] for r in results)
     out["times"] = [r["time"] for r in results]
     return out
 
@@ -106,7 +107,7 @@ def main(argv=None) -> None:
     methods = args.methods.split(",")
     head = f"{'system':<22} {'scheme':<15}"
     for m in methods:
-        head += f" {m + ' [s]':>16} {'verdict':>16}"
+        head += f" {m + ' wall/cpu [s]':>24} {'verdict':>16}"
     if len(methods) > 1:
         head += "  agree"
     print(head)
@@ -120,12 +121,12 @@ def main(argv=None) -> None:
             r = measure(name, kind, m, args.repeats, args.timeout)
             got.append(r)
             if r is None:
-                line += f" {'> ' + format(args.timeout, 'g'):>16} {'—':>16}"
+                line += f" {'> ' + format(args.timeout, 'g'):>24} {'—':>16}"
             elif "error" in r:
-                line += f" {'error':>16} {r['error'][:16]:>16}"
+                line += f" {'error':>24} {r['error'][:16]:>16}"
             else:
                 verdict = ("holds" if r["holds"] else "fails") + f" ({r['steps']} st.)"
-                line += f" {r['time']:>16.2f} {verdict:>16}"
+                line += f" {r['time']:>15.2f} /{r['cpu']:>7.2f} {verdict:>16}"
         if len(methods) > 1:
             ok = [g for g in got if g and "error" not in g]
             if len(ok) == len(got):
