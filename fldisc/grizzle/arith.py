@@ -166,9 +166,10 @@ class Arithmetic:
         return out
 
     # --- linear algebra --------------------------------------------------------------------
-    def independent_columns(self, M: np.ndarray) -> list[int]:
+    def independent_columns(self, M: np.ndarray, scale=None) -> list[int]:
         """Indices of the columns of M that are independent of the earlier ones (greedy, in
-        order): the pivot columns of its row-echelon form."""
+        order): the pivot columns of its row-echelon form. ``scale`` only matters for floating
+        point (see :meth:`Reals.independent_columns`)."""
         M = self.array(M)
         rows, cols = M.shape
         basis: list[tuple[int, np.ndarray]] = []  # (pivot row, reduced column)
@@ -184,7 +185,12 @@ class Arithmetic:
                 chosen.append(k)
         return chosen
 
-    def in_span(self, basis: np.ndarray, v: np.ndarray) -> bool:
+    def independent_rows(self, M: np.ndarray, col_scale=None) -> list[int]:
+        """Indices of the rows of M independent of the earlier ones (greedy): the pivot columns
+        of rref(Mᵀ). ``col_scale`` only matters for floating point."""
+        return self.independent_columns(M.T)
+
+    def in_span(self, basis: np.ndarray, v: np.ndarray, scale=None) -> bool:
         """Whether the column v lies in the span of the (independent) columns of ``basis``."""
         if basis.shape[1] == 0:
             return all(self.is_zero(e) for e in v)
@@ -324,38 +330,55 @@ class Reals(Arithmetic):
         return self.ctx.sqrt(sum((e * e for e in v), self.ctx.mpf(0)))
 
     def independent_columns(self, M: np.ndarray, scale=None) -> list[int]:
-        """Greedy, by modified Gram–Schmidt with one re-orthogonalization: a column is independent
-        of the chosen ones when its residual exceeds ``tol`` times ``scale`` (default: the largest
-        column norm of M, so that rounding noise — a row of 1e-62 where the exact value is 0 —
-        never counts as a direction)."""
+        """Greedy, by modified Gram–Schmidt with one re-orthogonalization, on the columns each
+        divided by its scale: a column is independent of the chosen ones when its scaled residual
+        exceeds ``tol``. ``scale`` is "columns" (each column's own norm: for columns known to be
+        nonzero, of any sizes), a sequence (one reference size per column: the size of the terms
+        it was computed from, so that a column that cancels to rounding noise counts as zero), or
+        None (the largest column norm, for all)."""
         cols = [np.array([self.check(e) for e in M[:, k]], dtype=object) for k in range(M.shape[1])]
         norms = [self.norm(v) for v in cols]
         if scale is None:
-            scale = max(norms, default=self.ctx.mpf(0))
+            top = max(norms, default=self.ctx.mpf(0))
+            refs = [top] * len(cols)
+        elif isinstance(scale, str) and scale == "columns":
+            refs = norms
+        else:
+            refs = list(scale)
         ortho: list[np.ndarray] = []
         chosen = []
         for k, v in enumerate(cols):
-            if norms[k] <= self.tol * scale or norms[k] == 0:
+            if refs[k] == 0 or norms[k] <= self.tol * refs[k]:
                 continue
-            r = v
+            r = v / refs[k]
             for _ in range(2):
                 for q in ortho:
                     r = r - q * sum((a * b for a, b in zip(q, r)), self.ctx.mpf(0))
             rn = self.norm(r)
-            if rn > self.tol * scale:
+            if rn > self.tol:
                 ortho.append(r / rn)
                 chosen.append(k)
         return chosen
 
+    def independent_rows(self, M: np.ndarray, col_scale=None) -> list[int]:
+        """Greedy independent rows of M after dividing each column by its reference size
+        ``col_scale`` (a row of rounding noise, where the exact value is 0, is never a pivot)."""
+        if col_scale is not None:
+            M = np.array([[M[r, c] / col_scale[c] for c in range(M.shape[1])] for r in range(M.shape[0])],
+                         dtype=object).reshape(M.shape)
+        return self.independent_columns(M.T)
+
     def in_span(self, basis: np.ndarray, v: np.ndarray, scale=None) -> bool:
-        """Whether v lies in the span of the columns of ``basis``, relative to ``scale`` (default
-        the largest of |v| and the basis columns' norms): a bracket that cancels to rounding noise
-        of its two terms (pass their size as ``scale``) counts as zero."""
-        M = np.column_stack([basis, v]) if basis.shape[1] else v.reshape(-1, 1)
-        ref = max([self.norm(M[:, k]) for k in range(M.shape[1])] + ([scale] if scale is not None else []))
-        if self.norm(v) <= self.tol * ref:
+        """Whether v lies in the span of the columns of ``basis`` (known to be nonzero, taken at
+        their own sizes); ``scale`` (default |v|) is the size of the terms v was computed from:
+        a bracket that cancels to rounding noise of its two terms counts as zero."""
+        size = self.norm(v)
+        ref = size if scale is None else scale
+        if ref == 0 or size <= self.tol * ref:
             return True
-        return len(self.independent_columns(M, ref)) == basis.shape[1]
+        M = np.column_stack([basis, v]) if basis.shape[1] else v.reshape(-1, 1)
+        refs = [self.norm(M[:, k]) for k in range(M.shape[1] - 1)] + [ref]
+        return len(self.independent_columns(M, refs)) == basis.shape[1]
 
     def _pivot(self, M, c):
         best = max(range(c, M.shape[0]), key=lambda r: abs(M[r, c]))

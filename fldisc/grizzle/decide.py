@@ -12,7 +12,8 @@ from .._sym import simplify_zero
 from ..errors import UndecidedError
 from ..verdict import Verdict
 from .arith import ModPrime, OutsideDomain, Rationals, Reals
-from .pointwise import CHAINS, Chain, PointwiseRun, Programs, choose_arithmetic, newton_path, sympy_point
+from .pointwise import (CHAINS, Chain, PointwiseRun, Programs, _column_sizes, choose_arithmetic, newton_path,
+                        sympy_point)
 from .problem import Problem
 from .progress import Reporter
 from .records import GrizzleStep, Witness
@@ -93,8 +94,9 @@ class OperatingPoint:
             self.xs.append(self._preimage(len(self.xs) - 1))
         prev = self._D(i - 1, j + 1)
         _, J, _ = self.progs.Q1(list(self.xs[j + 1]) + self.u0, self.g)
-        W = A.array(J) @ self._delta(prev)
-        cols = A.independent_columns(W)
+        Q1, Delta = A.array(J), self._delta(prev)
+        W = Q1 @ Delta
+        cols = A.independent_columns(W, _column_sizes(A, Q1, Delta))
         _, G = self._psi(self.xs[j])
         return A.solve(G, W[:, cols]) if cols else A.zeros(n, 0)
 
@@ -128,8 +130,8 @@ class OperatingPoint:
                 if top is not None:
                     for r, pr in enumerate(piv):
                         K[pr, c] = -top[r, c]
-        r_delta = len(A.independent_columns(Delta))
-        r_sum = len(A.independent_columns(np.concatenate([Delta, K], axis=1)))
+        r_delta = len(A.independent_columns(Delta, "columns"))
+        r_sum = len(A.independent_columns(np.concatenate([Delta, K], axis=1), "columns"))
         return r_delta, r_sum, dim_K
 
 

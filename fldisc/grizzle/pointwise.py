@@ -87,16 +87,21 @@ class PointStep:
 class Chain:
     """One chain of random points p_0, p_1, … with its samples of h and the parameters."""
 
-    def __init__(self, pb: Problem, progs: Programs, seed: int):
+    #: In floating point, a chain whose coordinates or fields grow beyond these sizes is restarted
+    #: (a polynomial vector field can blow up along the chain; precision would be lost).
+    MAX_COORD, MAX_FIELD = 1e4, 1e10
+
+    def __init__(self, pb: Problem, progs: Programs, seed: int, shrink: float = 1.0):
         self.pb, self.progs, self.A = pb, progs, progs.A
         self.seed = seed
+        self.shrink = shrink
         self.rng = random.Random(seed)
         A, rng = self.A, self.rng
         op = pb.op or {}
         self.g = []
         for s in pb.generic:
             if s == pb.dsys.h and isinstance(A, Reals):
-                self.g.append(A.ctx.mpf(rng.uniform(0.05, 0.3)))  # small: Newton for ψ⁻¹ converges
+                self.g.append(A.ctx.mpf(rng.uniform(0.05, 0.3) * shrink))  # small: Newton for ψ⁻¹ converges
             elif s == pb.dsys.h and isinstance(A, Rationals):
                 self.g.append(Fraction(rng.randint(1, 30), 100))  # small: a readable witness point
             else:
@@ -111,6 +116,8 @@ class Chain:
         if isinstance(A, Reals):
             v = A.random(self.rng, positive=bool(s.is_positive or s.is_nonnegative),
                          center=None if center is None else float(center))
+            if center is None:
+                v = v * self.shrink
             if s.is_positive and v <= 0:
                 v = -v
             return v
@@ -154,27 +161,39 @@ class Chain:
         dDelta[:n, m:, :n] = self.dV
         S = np.concatenate([Delta, K], axis=1)
         dS = np.concatenate([dDelta, dK], axis=1)
-        dims = (len(A.independent_columns(Delta)), None, len(free))
-        basis = A.independent_columns(S)
+        dims = (len(A.independent_columns(Delta, "columns")), None, len(free))
+        basis = A.independent_columns(S, "columns")
         dims = (dims[0], len(basis), dims[2])
         out = PointStep(rank_DF=len(piv), dims=dims, basis=tuple(basis), point=self.point_dict())
-        out.failing = self._first_failing_bracket(S, dS, basis)
+        out.failing = self._first_failing_bracket(S, dS, basis, m, d)
         if out.failing is not None:
             return out
         # push forward: W = DQ Δ and its canonical basis C with derivative
         W = Q1 @ Delta
-        R = A.independent_columns(W.T)
-        sel = A.independent_columns(W)
+        ref = _column_sizes(A, Q1, Delta)
+        R = A.independent_rows(W, ref)
+        sel = A.independent_columns(W, ref)
         out.dim_next = len(R)
+        if len(R) != len(sel):
+            raise OutsideDomain("the row and column ranks of DQ·Δ differ at this point (precision)")
         if len(R) == n or len(R) <= d:
             return out
         Ws = W[:, sel]
         M = A.solve(Ws[R, :], A.eye(len(R)))
         C = Ws @ M
+        # ∂W_s = D²Q[·, Δ_s] + DQ ∂Δ_s, using the structure of Δ (unit vectors ∂_u, then (V; 0))
+        dWs = A.zeros(n, len(sel), N)
+        for k, c in enumerate(sel):
+            if c < m:
+                dWs[:, k, :] = Q2[:, n + c, :]
+                continue
+            v, dv = self.V[:, c - m], self.dV[:, c - m, :]
+            for j in range(N):
+                col = Q2[:, :n, j] @ v
+                dWs[:, k, j] = col + Q1[:, :n] @ dv[:, j] if j < n else col
         dC = A.zeros(n, len(R), N)
         for j in range(N):
-            dWs = Q2[:, :, j] @ Delta[:, sel] + Q1 @ dDelta[:, sel, j]
-            dC[:, :, j] = (dWs - C @ dWs[R, :]) @ M
+            dC[:, :, j] = (dWs[:, :, j] - C @ dWs[R, :, j]) @ M
         # the next point y (ψ(y) = Q(p)) and D_(i+1) there
         y, G, G2 = self._next_state(Q0)
         Rinv = A.zeros(N, n)
@@ -186,24 +205,46 @@ class Chain:
         for j in range(n):
             rhs = np.stack([dC[:, k, :] @ Dsig[:, j] - G2[:, :, j] @ V[:, k] for k in range(len(R))], axis=1)
             dV[:, :, j] = Ginv @ rhs
+        if isinstance(A, Reals) and (max(abs(e) for e in y) > self.MAX_COORD
+                                     or max(abs(e) for e in dV.ravel()) > self.MAX_FIELD
+                                     or max(abs(e) for e in V.ravel()) > self.MAX_FIELD):
+            raise OutsideDomain("the chain of points grew too large (a polynomial field blows up)")
         self.V, self.dV = V, dV
         u_op = [(pb.op or {}).get(s) for s in pb.u]
         self.p = list(y) + [self._sample(s, c) for s, c in zip(pb.u, u_op)]
         return out
 
-    def _first_failing_bracket(self, S, dS, basis):
-        """The first pair of basis fields (in order) whose bracket leaves span S, or None."""
+    def _first_failing_bracket(self, S, dS, basis, m: int, d: int):
+        """The first pair of basis fields (in order) whose bracket leaves span S, or None. The
+        columns of S are m unit vectors ∂_u (zero derivative), d fields (V; 0) with x-derivatives
+        only, then the kernel fields; the products skip the structural zeros."""
         A = self.A
+        n = S.shape[0] - m
         B = S[:, basis]
+
+        def along(cb, ca):  # D(field cb)·(field ca)
+            if cb < m:
+                return None
+            if ca < m:
+                return dS[:, cb, n + ca]
+            if ca < m + d:
+                return dS[:, cb, :n] @ S[:n, ca]
+            return dS[:, cb, :] @ S[:, ca]
+
+        zero = A.zeros(S.shape[0])
+        # the size of a bracket's terms at this step: a bracket below tol times it is rounding
+        # noise (structurally zero derivatives are computed as tiny numbers, and so are their
+        # products), a genuine one is far above it
+        scale = (A.norm(dS.ravel()) * max(A.norm(S[:, c]) for c in range(S.shape[1]))
+                 if isinstance(A, Reals) else None)
         for a_pos in range(len(basis)):
             for b_pos in range(a_pos + 1, len(basis)):
                 ca, cb = basis[a_pos], basis[b_pos]
-                t1, t2 = dS[:, cb, :] @ S[:, ca], dS[:, ca, :] @ S[:, cb]
+                t1, t2 = along(cb, ca), along(ca, cb)
+                t1 = zero if t1 is None else t1
+                t2 = zero if t2 is None else t2
                 br = t1 - t2
-                if isinstance(A, Reals):
-                    inside = A.in_span(B, br, scale=A.norm(t1) + A.norm(t2))
-                else:
-                    inside = A.in_span(B, br)
+                inside = A.in_span(B, br, scale=scale)
                 if not inside:
                     return ca, cb, br
         return None
@@ -219,6 +260,15 @@ class Chain:
         y = newton_path(A, lambda z: self.progs.psi1(list(z), self.g), np.array(self.p[:n], dtype=object), Q0)
         vals, J, H = self.progs.psi(list(y), self.g)
         return list(y), A.array(J), A.array(H)
+
+
+def _column_sizes(A: Arithmetic, Q1, Delta):
+    """Reference sizes of the columns of DQ·Δ (‖DQ‖·‖Δ_c‖): a pushed column that cancels to
+    rounding noise — a field of Δ in the kernel — counts as zero. None in exact arithmetic."""
+    if not isinstance(A, Reals):
+        return None
+    q = A.norm(Q1.ravel())
+    return [q * A.norm(Delta[:, c]) for c in range(Delta.shape[1])]
 
 
 def newton_path(A: Reals, fun, start, target, pieces: int = 4):
@@ -289,6 +339,7 @@ class PointwiseRun:
     def __init__(self, pb: Problem, progs: Programs, chains: int = CHAINS, seed: int = 0):
         self.pb, self.progs = pb, progs
         self.seeds = [seed + 1000 * k for k in range(chains)]
+        self.restarts = -chains  # the first start of each chain is not a restart
         self.chains = [self._fresh(k) for k in range(chains)]
         self.history: list[list[PointStep]] = [[] for _ in range(chains)]
 
@@ -297,7 +348,8 @@ class PointwiseRun:
         last = None
         for attempt in range(RESTARTS):
             self.seeds[k] += 1
-            chain = Chain(self.pb, self.progs, self.seeds[k])
+            self.restarts += 1
+            chain = Chain(self.pb, self.progs, self.seeds[k], shrink=0.85 ** min(max(self.restarts, 0), 20))
             try:
                 hist = [chain.step(j) for j in range(upto)]
             except OutsideDomain as exc:
