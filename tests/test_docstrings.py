@@ -43,7 +43,7 @@ SURFACE = ("fldisc", "fldisc.simulation", "fldisc.examples", "fldisc.schemes")
 #: Modules documented in full: every public function and class they define is checked (for a
 #: module with ``__all__``, the names in it). Their classes' public methods are checked too.
 CHECKED_MODULES = (
-    "fldisc.systems", "fldisc.geometry", "fldisc.linearization", "fldisc.maps", "fldisc.verdict",
+    "fldisc.systems", "fldisc.geometry", "fldisc.grizzle", "fldisc.linearization", "fldisc.maps", "fldisc.verdict",
     "fldisc._params", "fldisc.schemes.base", "fldisc.schemes.discrete", "fldisc.schemes.fl", "fldisc.numeric",
     "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws", "fldisc.simulation.gains", "fldisc.simulation.tracking",
     "fldisc.simulation.loops", "fldisc.simulation.references", "fldisc.simulation.stability",
@@ -54,16 +54,12 @@ CHECKED_MODULES = (
 
 #: Modules owned (and documented) by other engineers: their names in the surface are checked,
 #: except for the sections allowed to be missing below.
-OWNED_BY_OTHERS = ("fldisc.grizzle", "fldisc.plots", "fldisc.widgets", "fldisc.interop")
+OWNED_BY_OTHERS = ("fldisc.plots", "fldisc.widgets", "fldisc.interop")
 
 # The allowlist: qualified name -> the sections it may still lack. Every entry is a debt; the lead
 # shrinks this as the owners' docstrings land. test_allowlist_is_not_stale fails once an entry is
 # no longer needed, so that it is removed.
-ALLOWED_MISSING = {
-    # fldisc/grizzle.py (owned by the grizzle engineer): prose docstrings, no numpydoc sections yet.
-    "fldisc.grizzle_test": {"Parameters", "Returns", "Raises", "Examples"},
-    "fldisc.kernel_distribution": {"Parameters", "Returns", "Raises", "Examples"},
-}
+ALLOWED_MISSING: dict[str, set[str]] = {}
 
 SECTION_RE = re.compile(r"^([A-Z][A-Za-z ]*[a-z])\n-{3,}\s*$", re.M)
 RAISES_OK = {CompilerUnavailable.__name__}
