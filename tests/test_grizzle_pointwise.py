@@ -148,6 +148,26 @@ def test_operating_point_off_equilibrium_uses_preimages():
     assert "D1,1" in fd.grizzle_test(euler, at=ex.x0, u0=[0.5, -0.2]).reason
 
 
+def test_operating_point_preimages_may_move_the_input():
+    """Maglev, lifted forward scheme: with u held at 0 and a generic h the current decays too
+    fast for ψ(x_0) to have a preimage, so the backward chain moves the input too (least-norm
+    Newton); the ranks are then confirmed at the operating point, and agree with the symbolic
+    reference's verdict."""
+    x1 = sp.Symbol("x1", positive=True)
+    x2, x3, u = sp.symbols("x2 x3 u", real=True)
+    g, c, R, L, r = sp.symbols("g c R L r", positive=True)
+    maglev = fd.ControlAffineSystem([x1, x2, x3], [x2, g - c * x3**2 / x1**2, -R * x3 / L],
+                                    [[0], [0], [1 / L]], [u], params=[g, c, R, L, r])
+    lifted = fd.fl_discretization(maglev, fd.linearize_by_outputs(maglev, [x1 - r]),
+                                  fd.forward_euler_map(), h)
+    values = {g: 9.81, c: 1.0, R: 1.0, L: 0.1, r: 0.5}
+    for params in (None, values):
+        v = fd.grizzle_test(lifted, at=[0.6, 0, 1.8], params=params)
+        assert v and "confirmed at the operating point" in v.reason, v.reason
+        assert [s.dim_D_next for s in v.steps] == [1, 2, 3]
+    assert fd.grizzle_test(lifted, method="symbolic")
+
+
 def test_a_rank_drop_at_the_operating_point_fails_the_test():
     """x1⁺ = x1 + h x2², x2⁺ = x2 + h u: linearizable where x2 ≠ 0 (generically), but D_2 has
     rank 1 on x2 = 0."""

@@ -222,10 +222,16 @@ class Arithmetic:
         return sp.Rational(v.numerator, v.denominator) if isinstance(v, Fraction) else sp.sympify(v)
 
 
+def power_of_ten(x: float) -> str:
+    """``1e-30`` as ``10⁻³⁰`` (the nearest power of ten): a reason printed in the book may wrap
+    at the column edge, and a browser may break "1e-30" after its hyphen, never inside 10⁻³⁰."""
+    return "10" + str(round(math.log10(x))).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+
+
 class ModPrime(Arithmetic):
     name = "mod p"
     description = ("exact arithmetic in the prime field of p = 2^61 − 1 at random points "
-                   "(Schwartz–Zippel: a wrong decision has probability below 1e-15)")
+                   "(Schwartz–Zippel: a wrong decision has probability below 10⁻¹⁵)")
 
     def number(self, q):
         if isinstance(q, Fraction):
@@ -286,7 +292,7 @@ class Reals(Arithmetic):
         self.ctx.dps = dps
         self.tol = self.ctx.mpf(tol)
         self.description = (f"{dps}-digit floating point (mpmath) at random points; a column counts as "
-                            f"dependent when its residual is below {tol:.0e} of the largest column")
+                            f"dependent when its residual is below {power_of_ten(tol)} of the largest column")
 
     def number(self, q):
         if isinstance(q, Fraction):

@@ -27,9 +27,12 @@ class OperatingPoint:
     """Ranks of Δ_i, Δ_i + K and K at the operating point (x, u) = (at, u0), h generic.
 
     D_i(at) needs a point over ``at`` and D_(i−1) there, and so on: a backward chain of
-    preimages q_j (Q(q_j) = ψ(x_j)), with u = u0. At an equilibrium (Q(at, u0) = ψ(at) for every
-    h) the chain stays at the point and the arithmetic is the test's own (exact for rational
-    schemes); otherwise each preimage is found by Newton's method in floating point."""
+    preimages (x_(j+1), u_(j+1)) with Q(x_(j+1), u_(j+1)) = ψ(x_j). At an equilibrium
+    (Q(at, u0) = ψ(at) for every h) the chain stays at (at, u0) and the arithmetic is the test's
+    own (exact for rational schemes); otherwise each preimage is found in floating point by
+    least-norm Newton steps from (x_j, u_j) in both the state and the input: with u held at u0 a
+    preimage need not exist (maglev: the current decays too fast for a generic h), and D_i does
+    not depend on which preimage is used once the test's requirements hold."""
 
     def __init__(self, pb: Problem, progs: Programs):
         self.pb = pb
@@ -45,7 +48,7 @@ class OperatingPoint:
         A = self.progs.A
         self.g = Chain(pb, self.progs, 4242).g
         self.u0 = [self._number(op[s]) for s in pb.u]
-        self.xs = [[self._number(v) for v in at]]
+        self.points = [[self._number(v) for v in at] + self.u0]   # (x_j, u_j), j = 0, 1, …
 
     @property
     def where(self) -> str:
@@ -58,20 +61,18 @@ class OperatingPoint:
         return A.ctx.mpf(str(sp.N(v, A.dps + 10)))
 
     def _preimage(self, j: int):
-        """x_(j+1) with Q(x_(j+1), u0) = ψ(x_j) (Newton from x_j)."""
+        """(x_(j+1), u_(j+1)) with Q(x_(j+1), u_(j+1)) = ψ(x_j) (Newton from (x_j, u_j))."""
         pb, A = self.pb, self.progs.A
-        n = pb.n
         if self.equilibrium:
-            return self.xs[0]
-        x_j = self.xs[j]
-        target = A.array(self._psi(x_j)[0])
+            return self.points[0]
+        target = A.array(self._psi(self.points[j][:pb.n])[0])
 
         def fun(z):
-            vals, J, _ = self.progs.Q1(list(z) + self.u0, self.g)
-            return vals, [row[:n] for row in J], None
+            vals, J, _ = self.progs.Q1(list(z), self.g)
+            return vals, J, None
 
         try:
-            return list(newton_path(A, fun, np.array(x_j, dtype=object), target))
+            return list(newton_path(A, fun, np.array(self.points[j], dtype=object), target))
         except OutsideDomain:
             raise UndecidedError(f"{pb.name}: no preimage of the operating point {self.where} under the scheme "
                                  f"was found (Newton's method did not converge); the ranks there cannot be "
@@ -90,14 +91,14 @@ class OperatingPoint:
         n, m = pb.n, pb.m
         if i == 0:
             return A.zeros(n, 0)
-        while len(self.xs) <= j + 1:
-            self.xs.append(self._preimage(len(self.xs) - 1))
+        while len(self.points) <= j + 1:
+            self.points.append(self._preimage(len(self.points) - 1))
         prev = self._D(i - 1, j + 1)
-        _, J, _ = self.progs.Q1(list(self.xs[j + 1]) + self.u0, self.g)
+        _, J, _ = self.progs.Q1(list(self.points[j + 1]), self.g)
         Q1, Delta = A.array(J), self._delta(prev)
         W = Q1 @ Delta
         cols = A.independent_columns(W, _column_sizes(A, Q1, Delta))
-        _, G = self._psi(self.xs[j])
+        _, G = self._psi(self.points[j][:n])
         return A.solve(G, W[:, cols]) if cols else A.zeros(n, 0)
 
     def _delta(self, D):
@@ -114,7 +115,7 @@ class OperatingPoint:
         n = self.pb.n
         try:
             Delta = self._delta(self._D(i, 0))
-            _, J, _ = self.progs.Q1(list(self.xs[0]) + self.u0, self.g)
+            _, J, _ = self.progs.Q1(list(self.points[0]), self.g)
         except OutsideDomain as exc:
             raise UndecidedError(f"{self.pb.name}: the scheme is not defined at the operating point "
                                  f"{self.where} ({exc})")

@@ -299,8 +299,12 @@ def _newton(A: Reals, fun, y, goal, tol=None, iterations: int = 40):
     tol = ctx.mpf(10) ** (-(A.dps - 8)) if tol is None else tol
     for _ in range(iterations):
         vals, J, _ = fun(y)
+        J, r = A.array(J), (A.array(vals) - goal).reshape(-1, 1)
         try:
-            step = A.solve(A.array(J), (A.array(vals) - goal).reshape(-1, 1))[:, 0]
+            if J.shape[0] == J.shape[1]:
+                step = A.solve(J, r)[:, 0]
+            else:       # more unknowns than equations: the least-norm step Jᵀ(JJᵀ)⁻¹r
+                step = (J.T @ A.solve(J @ J.T, r))[:, 0]
         except OutsideDomain:
             return None
         y = y - step
