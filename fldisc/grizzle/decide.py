@@ -45,7 +45,6 @@ class OperatingPoint:
             self.progs = progs
         else:
             self.progs = Programs(pb, Reals())
-        A = self.progs.A
         self.g = Chain(pb, self.progs, 4242).g
         self.u0 = [self._number(op[s]) for s in pb.u]
         self.points = [[self._number(v) for v in at] + self.u0]   # (x_j, u_j), j = 0, 1, …
@@ -88,7 +87,7 @@ class OperatingPoint:
     def _D(self, i: int, j: int):
         """The values of D_i at x_j (columns), from D_(i−1) at x_(j+1)."""
         pb, A = self.pb, self.progs.A
-        n, m = pb.n, pb.m
+        n = pb.n
         if i == 0:
             return A.zeros(n, 0)
         while len(self.points) <= j + 1:
@@ -193,7 +192,7 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
     >>> bool(v), [s.dim_D_next for s in v.steps], "60-digit floating point" in v.reason
     (True, [2, 4], True)
     """
-    n, m = pb.n, pb.m
+    n = pb.n
     report = Reporter(progress, n + 1, f"grizzle_test {pb.name}")
     try:
         report(0, "compiling the jets of the scheme")
