@@ -172,7 +172,7 @@ class DigitalKernel:
         ]
         if p.rate is not None:
             parts.append(c_function("comp_rate", [("x", x), ("u", mu), ("p", par)], list(p.rate)))
-        parts.append(files("fldisc.simulation").joinpath("digital.c").read_text())
+        parts += [files("fldisc.simulation").joinpath(f).read_text() for f in ("common.c", "digital.c")]
         self.lib = lib = build("\n\n".join(parts), "digital")
         P, L, D, I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
         lib.digital_loop.restype = L

@@ -137,6 +137,7 @@ class Kernel:
             c_function("law", [("x", x), ("k", list(gains)), ("p", p)], list(law)),
             c_function("target", [("x", x), ("u", u), ("h", [dsys.h]), ("p", p)], list(target)),
             c_function("feedback", [("x", x), ("v", lin.v), ("p", p)], list(lin.feedback)),
+            files("fldisc.simulation").joinpath("common.c").read_text(),
             files("fldisc.simulation").joinpath("runtime.c").read_text(),
         ]
         self.lib = lib = build("\n\n".join(parts), "loop")
