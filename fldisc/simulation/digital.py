@@ -45,8 +45,8 @@ from ..schemes import DiscreteSystem, step_value
 from ..systems import ControlAffineSystem, ExtendedSystem
 from .kernel import _LONG, STATUS, _ptr
 from .laws import Law, loop_params, resolve, theta_of, uses_scheme_feedback
-from .loops import (DIVERGENCE_FACTOR, Ctx, check_initial, grid, honest_control, initial, state_check,
-                    stride_of, _trajectory)
+from .inputs import check_initial, initial, run_options, step_and_horizon, stride_of
+from .loops import DIVERGENCE_FACTOR, Ctx, _trajectory, honest_control, state_check
 from .references import REF_ATOL, REF_RTOL
 from .trajectory import Trajectory, domain_failure
 
@@ -529,20 +529,8 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
     if not isinstance(dsys, DiscreteSystem):
         raise InvalidInputError(f"{owner}: dsys must be a DiscreteSystem or a ControlAffineSystem, got "
                                 f"{type(dsys).__name__}")
-    if method not in DIGITAL_METHODS:
-        raise InvalidInputError(f"{owner}: method must be one of {DIGITAL_METHODS}, got {method!r}")
-    if on_failure not in ("raise", "return"):
-        raise InvalidInputError(f"{owner}: on_failure must be 'raise' or 'return', got {on_failure!r}")
-    if isinstance(bound_factor, bool) or not (isinstance(bound_factor, (int, float)) and bound_factor > 1
-                                              and math.isfinite(bound_factor)):
-        raise InvalidInputError(f"{owner}: bound_factor must be a finite number > 1, got {bound_factor!r}")
-    if h is None:
-        if dsys.h_value is None:
-            raise InvalidInputError(f"{owner}: {dsys.name} has a symbolic step; pass h")
-        h = dsys.h_value
-    if T is None:
-        raise InvalidInputError(f"{owner}: give the horizon T")
-    hv, K, t = grid(h, T, owner)
+    run_options(owner, method, DIGITAL_METHODS, on_failure, bound_factor)
+    hv, K, t = step_and_horizon(dsys, h, T, owner)
     if substeps is None:
         sub = substeps_for(hv)
     elif isinstance(substeps, (int, np.integer)) and not isinstance(substeps, bool) and substeps >= 1:

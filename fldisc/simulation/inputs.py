@@ -8,7 +8,8 @@ import math
 import numpy as np
 
 from .._singular import SINGULAR_TOL
-from ..errors import DimensionError, DomainError, HorizonError, InvalidInputError, NonFiniteError, SingularPointError
+from ..errors import (DimensionError, DomainError, HorizonError, InvalidInputError, NonFiniteError, SingularPointError,
+                      StepSizeError)
 from ..schemes import step_value
 
 
@@ -26,6 +27,30 @@ def grid(h, T, owner="simulate") -> tuple[float, int, np.ndarray]:
         raise HorizonError(f"{owner}: T = {T:g} is not a multiple of h = {hv:g} (T/h = {T / hv:.12g}); "
                            f"use T = {lo * hv:g} or {hi * hv:g}, or h = T/{max(lo, 1)}")
     return hv, K, np.arange(K + 1) * hv
+
+
+def run_options(owner: str, method, methods, on_failure, bound_factor) -> None:
+    """Check the options every simulation loop takes: ``method`` among ``methods``,
+    ``on_failure`` "raise" or "return", ``bound_factor`` a finite number > 1 (InvalidInputError)."""
+    if method not in methods:
+        raise InvalidInputError(f"{owner}: method must be one of {methods}, got {method!r}")
+    if on_failure not in ("raise", "return"):
+        raise InvalidInputError(f"{owner}: on_failure must be 'raise' or 'return', got {on_failure!r}")
+    if isinstance(bound_factor, bool) or not (isinstance(bound_factor, (int, float)) and bound_factor > 1
+                                              and math.isfinite(bound_factor)):
+        raise InvalidInputError(f"{owner}: bound_factor must be a finite number > 1, got {bound_factor!r}")
+
+
+def step_and_horizon(dsys, h, T, owner="simulate") -> tuple[float, int, np.ndarray]:
+    """(h, K, t) of a run of ``dsys``: h defaults to the scheme's numeric step (StepSizeError when
+    it has none), T must be given (HorizonError) and be a multiple of h (see :func:`grid`)."""
+    if h is None:
+        if dsys.h_value is None:
+            raise StepSizeError(f"{owner}: {dsys.name} has a symbolic step; pass h")
+        h = dsys.h_value
+    if T is None:
+        raise HorizonError(f"{owner}: give the horizon T")
+    return grid(h, T, owner)
 
 
 def initial(x0, n, owner="simulate") -> np.ndarray:

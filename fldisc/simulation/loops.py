@@ -27,18 +27,17 @@ the state, and carries the trajectory up to the last good state as ``.partial``;
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .._singular import SINGULAR_TOL
-from ..errors import (ConvergenceError, DimensionError, DomainError, HorizonError, InvalidInputError,
-                      SingularPointError, StepSizeError)
+from ..errors import (ConvergenceError, DimensionError, DomainError, InvalidInputError,
+                      SingularPointError)
 from ..numeric.ccode import CompilerUnavailable, compiler
 from ..schemes import DiscreteSystem, FLScheme
-from .inputs import check_initial, grid, initial, kept_steps, stride_of
+from .inputs import check_initial, initial, kept_steps, run_options, step_and_horizon, stride_of
 from .kernel import STATUS, Kernel, chart_step
 from .laws import Law, loop_params, resolve, theta_of, uses_scheme_feedback
 from .trajectory import Trajectory, divergence_failure, domain_failure
@@ -523,20 +522,8 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     """
     if not isinstance(dsys, DiscreteSystem):
         raise InvalidInputError(f"simulate: dsys must be a DiscreteSystem, got {type(dsys).__name__}")
-    if method not in METHODS:
-        raise InvalidInputError(f"simulate: method must be one of {METHODS}, got {method!r}")
-    if on_failure not in ("raise", "return"):
-        raise InvalidInputError(f"simulate: on_failure must be 'raise' or 'return', got {on_failure!r}")
-    if isinstance(bound_factor, bool) or not (isinstance(bound_factor, (int, float)) and bound_factor > 1
-                                              and math.isfinite(bound_factor)):
-        raise InvalidInputError(f"simulate: bound_factor must be a finite number > 1, got {bound_factor!r}")
-    if h is None:
-        if dsys.h_value is None:
-            raise StepSizeError(f"simulate: {dsys.name} has a symbolic step; pass h")
-        h = dsys.h_value
-    if T is None:
-        raise HorizonError("simulate: give the horizon T")
-    hv, K, t = grid(h, T)
+    run_options("simulate", method, METHODS, on_failure, bound_factor)
+    hv, K, t = step_and_horizon(dsys, h, T)
     X0 = initial(x0, dsys.n)
     single = X0.ndim == 1
     X0 = np.atleast_2d(X0)
