@@ -51,16 +51,16 @@ FAST = [("paper Example 1", "euler", False), ("paper Example 1", "lifted forward
         ("exp-sqrt chain", "euler", True), ("ball and beam", "euler", False),
         ("curved chain 3", "euler", True), ("curved chain 3", "lifted forward", True),
         ("two masses", "euler", True)]
-# the symbolic path takes 5 s to several minutes on these (the kinematic car's lifted scheme about
-# 5 min, PVTOL's 2 min); on the two-link arm it takes more than 15 min, so the arm is compared in
-# the benchmark only
+# the symbolic path takes 5 s to several minutes on these (measured on a shared 2-core VM: the
+# two-link arm's Euler and lifted schemes about 8 min each, the kinematic car's lifted scheme 2 min)
 SLOW = [("unicycle", "lifted forward", True), ("flexible joint", "euler", True),
         ("flexible joint", "lifted forward", True), ("kinematic car", "euler", True),
         ("kinematic car", "lifted forward", True), ("PVTOL", "lifted forward", True),
         ("two tanks", "lifted forward", True), ("exp-sqrt chain", "lifted forward", True),
         ("two masses", "lifted forward", True), ("cart-pole", "euler", False),
         ("curved chain 4", "euler", True), ("curved chain 4", "lifted forward", True),
-        ("curved chain 5", "euler", True), ("curved chain 5", "lifted forward", True)]
+        ("curved chain 5", "euler", True), ("curved chain 5", "lifted forward", True),
+        ("two-link arm", "euler", True), ("two-link arm", "lifted forward", True)]
 
 
 def _agree(name, kind, expected):
