@@ -167,3 +167,14 @@ def test_linear_systems_in_hidden_coordinates(case):
         return
     assert bool(v) == (kalman[-1] == n), v.reason
     assert [s.dim_D_next for s in v.steps if s.dim_D_next] == kalman[:len([s for s in v.steps if s.dim_D_next])]
+
+
+@slow
+def test_both_paths_agree_on_the_augmented_ab2_scheme():
+    """Chapter 10's claim: on Example 1's lifted AB2 scheme (10 states, a singular 10 × 10 block)
+    the symbolic path, though it takes minutes, reaches the pointwise verdict and dimensions."""
+    ex = fd.examples.paper_example()
+    scheme = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", h)
+    fast = fd.grizzle_test(scheme)
+    assert fast and [s.dim_D_next for s in fast.steps] == [2, 4, 6, 8, 9, 10]
+    assert signature(fast) == signature(fd.grizzle_test(scheme, method="symbolic"))

@@ -3,6 +3,7 @@ point, and the witness of a failure."""
 
 from __future__ import annotations
 
+import random
 from fractions import Fraction
 
 import numpy as np
@@ -12,8 +13,8 @@ from .._sym import simplify_zero
 from ..errors import UndecidedError
 from ..verdict import Verdict
 from .arith import ModPrime, OutsideDomain, Rationals, Reals
-from .pointwise import (CHAINS, Chain, PointwiseRun, Programs, _column_sizes, choose_arithmetic, newton_path,
-                        sympy_point)
+from .pointwise import (CHAINS, Chain, PointwiseRun, Programs, _column_sizes, choose_arithmetic, generic_values,
+                        newton_path, sympy_point)
 from .problem import Problem
 from .progress import Reporter
 from .records import GrizzleStep, Witness
@@ -45,7 +46,7 @@ class OperatingPoint:
             self.progs = progs
         else:
             self.progs = Programs(pb, Reals())
-        self.g = Chain(pb, self.progs, 4242).g
+        self.g = generic_values(pb, self.progs.A, random.Random(4242))
         self.u0 = [self._number(op[s]) for s in pb.u]
         self.points = [[self._number(v) for v in at] + self.u0]   # (x_j, u_j), j = 0, 1, …
 

@@ -84,6 +84,21 @@ class PointStep:
     point: dict | None = None
 
 
+def generic_values(pb: Problem, A: Arithmetic, rng: random.Random, shrink: float = 1.0) -> list:
+    """Random values of the generic symbols (h, then the parameters left symbolic) in ``A``: h
+    small (in floating point so that Newton's method for ψ⁻¹ converges, in rationals so that a
+    witness point reads well), the others random, positive where assumed or in floating point."""
+    out = []
+    for s in pb.generic:
+        if s == pb.dsys.h and isinstance(A, Reals):
+            out.append(A.ctx.mpf(rng.uniform(0.05, 0.3) * shrink))
+        elif s == pb.dsys.h and isinstance(A, Rationals):
+            out.append(Fraction(rng.randint(1, 30), 100))
+        else:
+            out.append(A.random(rng, positive=bool(s.is_positive) or isinstance(A, Reals)))
+    return out
+
+
 class Chain:
     """One chain of random points p_0, p_1, … with its samples of h and the parameters."""
 
@@ -96,20 +111,12 @@ class Chain:
         self.seed = seed
         self.shrink = shrink
         self.rng = random.Random(seed)
-        A, rng = self.A, self.rng
         op = pb.op or {}
-        self.g = []
-        for s in pb.generic:
-            if s == pb.dsys.h and isinstance(A, Reals):
-                self.g.append(A.ctx.mpf(rng.uniform(0.05, 0.3) * shrink))  # small: Newton for ψ⁻¹ converges
-            elif s == pb.dsys.h and isinstance(A, Rationals):
-                self.g.append(Fraction(rng.randint(1, 30), 100))  # small: a readable witness point
-            else:
-                self.g.append(A.random(rng, positive=bool(s.is_positive) or isinstance(A, Reals)))
+        self.g = generic_values(pb, self.A, self.rng, shrink)
         self.p = [self._sample(s, op.get(s)) for s in pb.coords]
         n = pb.n
-        self.V = A.zeros(n, 0)
-        self.dV = A.zeros(n, 0, n)
+        self.V = self.A.zeros(n, 0)
+        self.dV = self.A.zeros(n, 0, n)
 
     def _sample(self, s, center):
         A = self.A

@@ -13,12 +13,29 @@ linearizing feedback μ = α̃(ξ) + β̃(ξ)v inverted, v = v̄(ξ, μ).
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import sympy as sp
 
 from ..errors import InvalidInputError
 from ..numeric import compile_matrix
 from ..systems import ControlAffineSystem
+
+
+class CompiledLinearForm:
+    """For a scheme whose ``linear_form`` is a pair of matrices symbolic in the step h alone (the
+    lifted exact and two-step schemes): the pair compiled once, evaluated at a numeric step."""
+
+    @cached_property
+    def _linear_fun(self):
+        A, B = self.linear_form
+        return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
+
+    def _linear_matrices(self, h) -> tuple[np.ndarray, np.ndarray]:
+        hv = (self._h(h),)
+        fa, fb = self._linear_fun
+        return fa(hv), fb(hv)
 
 
 def require_lifting(system, lin, owner: str):

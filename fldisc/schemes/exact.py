@@ -16,17 +16,15 @@ polynomials in h.
 
 from __future__ import annotations
 
-from functools import cached_property
 
 import numpy as np
 import sympy as sp
 
 from .._sym import as_count, residual_is_zero
 from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteError, SingularPointError
-from ..numeric import compile_matrix
 from ..systems import ControlAffineSystem
 from ..verdict import Verdict
-from ._linear_side import identity_check, require_lifting, top_drift
+from ._linear_side import CompiledLinearForm, identity_check, require_lifting, top_drift
 from .discrete import DiscreteSystem, check_step, step_value
 
 #: The numeric certificate accepts a relative residual up to this.
@@ -74,7 +72,7 @@ def exact_linear_form(A, B, h) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix]:
     return sp.ImmutableMatrix(E.applyfunc(sp.expand)), sp.ImmutableMatrix((G * B).applyfunc(sp.expand))
 
 
-class ExactScheme(DiscreteSystem):
+class ExactScheme(CompiledLinearForm, DiscreteSystem):
     """Φ(ξ_{k+1}) = e^{Ah}Φ(ξ_k) + Γ_h B v̄(ξ_k, μ_k) (see the module docstring). Built by
     :func:`lifted_exact`.
 
@@ -129,11 +127,6 @@ class ExactScheme(DiscreteSystem):
         """Φ(ξ_{k+1}) as an expression in (ξ_k, μ_k)."""
         return self._target
 
-    @cached_property
-    def _linear_fun(self):
-        A, B = self.linear_form
-        return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
-
     def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
         """(e^{Ah}, Γ_h B) as float arrays at the step ``h``.
 
@@ -155,9 +148,7 @@ class ExactScheme(DiscreteSystem):
         >>> bool(np.isclose(Ad[0, 2], 0.01**2 / 2)), bool(np.isclose(Bd[0, 0], 0.01**3 / 6))
         (True, True)
         """
-        fa, fb = self._linear_fun
-        hv = self._h(h)
-        return fa((hv,)), fb((hv,))
+        return self._linear_matrices(h)
 
     def feedback(self, xi, v, h=None, params=None) -> np.ndarray:
         """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k (the same at every h).

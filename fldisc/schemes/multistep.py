@@ -36,9 +36,8 @@ import numpy as np
 import sympy as sp
 
 from ..errors import (DimensionError, InvalidInputError, NonFiniteError, SingularPointError)
-from ..numeric import compile_matrix
 from ..systems import ControlAffineSystem
-from ._linear_side import ChainInput, require_lifting, subs_vector, velocity
+from ._linear_side import ChainInput, CompiledLinearForm, require_lifting, subs_vector, velocity
 from .discrete import DiscreteSystem, _suffixed, check_step
 from .multistep_checks import TwoStepChecks
 
@@ -59,7 +58,7 @@ def _carrier(system: ControlAffineSystem, prev) -> ControlAffineSystem:
                                params=system.params, name=f"{system.name} with its previous state")
 
 
-class TwoStepScheme(TwoStepChecks, DiscreteSystem):
+class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
     """A linear two-step method in z = Φ(ξ), lifted back: a one-step map of the augmented state
     X_k = (ξ_{k−1}, ξ_k) with input μ_k (see the module docstring). Built by
     :func:`lifted_two_step`.
@@ -165,11 +164,6 @@ class TwoStepScheme(TwoStepChecks, DiscreteSystem):
     def _chain(self) -> ChainInput:
         return ChainInput(self.lift)
 
-    @cached_property
-    def _linear_fun(self):
-        A, B = self.linear_form
-        return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
-
     def linear_matrices(self, h=None) -> tuple[np.ndarray, np.ndarray]:
         """(𝔄, 𝔅) as float arrays at the step ``h``.
 
@@ -192,9 +186,7 @@ class TwoStepScheme(TwoStepChecks, DiscreteSystem):
         >>> A.shape, B.shape, float(B[7, 0])
         ((10, 10), (10, 2), 0.01)
         """
-        hv = self._h(h)
-        fa, fb = self._linear_fun
-        return fa((hv,)), fb((hv,))
+        return self._linear_matrices(h)
 
     def _split(self, X, owner):
         X = np.asarray(X, dtype=float)
