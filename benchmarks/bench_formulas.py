@@ -86,11 +86,11 @@ CASES = {
     "monod verify numeric": "l = lin(); out, wall, cpu = timed(lambda: l.verify(params=values)); res = bool(out)",
     "monod verify symbolic": "l = lin(); out, wall, cpu = timed(lambda: l.verify(method='symbolic')); res = bool(out)",
     "monod fl_discretization midpoint": ("l = lin(); out, wall, cpu = timed(lambda: fd.fl_discretization("
-                                         "monod, l, fd.midpoint_map(), 0.1)); res = out.is_explicit"),
-    "monod certificate numeric": ("l = lin(); s = fd.fl_discretization(monod, l, fd.midpoint_map(), 0.1); "
+                                         "l, fd.midpoint_map(), 0.1)); res = out.is_explicit"),
+    "monod certificate numeric": ("l = lin(); s = fd.fl_discretization(l, fd.midpoint_map(), 0.1); "
                                   "out, wall, cpu = timed(lambda: s.certificate(at=[0.3, 1.0], params=values)); "
                                   "res = bool(out)"),
-    "monod certificate symbolic": ("l = lin(); s = fd.fl_discretization(monod, l, fd.midpoint_map(), 0.1); "
+    "monod certificate symbolic": ("l = lin(); s = fd.fl_discretization(l, fd.midpoint_map(), 0.1); "
                                    "out, wall, cpu = timed(lambda: s.certificate(at=[0.3, 1.0], params=values, "
                                    "method='symbolic')); res = bool(out)"),
 }

@@ -176,3 +176,67 @@ def as_mapping(declared: Sequence[sp.Symbol], values: Sequence[float]) -> dict:
     {epsilon: 0.1, L: 2.5}
     """
     return dict(zip(declared, values))
+
+
+class ParameterValues(tuple):
+    """The values of a system's parameters, in the order of the declaration, with their names.
+
+    A tuple of floats (what compiled functions take, hashable as a cache key) that also knows
+    which parameter each value belongs to.
+
+    Parameters
+    ----------
+    declared : sequence of sympy Symbol
+        The system's parameters, in order.
+    values : sequence of float
+        One value per declared parameter (from :func:`param_values`, which checks them).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The parameters' names, in order.
+
+    Raises
+    ------
+    ParameterError
+        When there is not one value per declared parameter.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc._params import ParameterValues
+    >>> pv = ParameterValues([sp.Symbol("L")], (2.5,))
+    >>> pv, pv.names, pv.as_dict(), pv == (2.5,)
+    (ParameterValues(L=2.5), ('L',), {'L': 2.5}, True)
+    """
+
+    def __new__(cls, declared: Sequence[sp.Symbol], values: Sequence[float]):
+        values = tuple(float(v) for v in values)
+        names = tuple(s.name for s in declared)
+        if len(names) != len(values):
+            raise ParameterError(f"ParameterValues: {len(values)} values for the parameters {names}")
+        new = super().__new__(cls, values)
+        new.names = names
+        return new
+
+    def as_dict(self) -> dict[str, float]:
+        """{name: value}, in the declared order.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import sympy as sp
+        >>> from fldisc._params import ParameterValues
+        >>> ParameterValues(sp.symbols("a b"), (1, 2)).as_dict()
+        {'a': 1.0, 'b': 2.0}
+        """
+        return dict(zip(self.names, self))
+
+    def __repr__(self) -> str:
+        return f"ParameterValues({', '.join(f'{k}={v!r}' for k, v in zip(self.names, self))})"
+
+    def __reduce__(self):
+        return ParameterValues, ([sp.Symbol(n) for n in self.names], tuple(self))

@@ -79,6 +79,13 @@ def _pv(system: ControlAffineSystem, defaults: dict, p) -> tuple:
     return system.param_values(merged, system.name)
 
 
+def _call_params(defaults: dict, p) -> dict:
+    """{name: value} of one call: python-control's ``params`` over the defaults."""
+    if not p:
+        return defaults
+    return {**defaults, **{k: v for k, v in p.items() if k in defaults}}
+
+
 def _step_of(dsys: DiscreteSystem, h, owner: str) -> float:
     if h is not None:
         return step_value(h, owner)
@@ -163,19 +170,20 @@ def discrete_to_control(dsys: DiscreteSystem, params=None, name: str | None = No
     defaults = _param_defaults(system, params, f"{dsys.name}: to_control")
 
     def update(t, x, u, p):
-        return dsys._step(np.asarray(x, float), np.asarray(u, float), hv, _pv(system, defaults, p))
+        return dsys.numeric(_call_params(defaults, p), hv).step(np.asarray(x, float), np.asarray(u, float))
 
     return ct.nlsys(update, None, inputs=_names(dsys.u), outputs=_names(dsys.x), states=_names(dsys.x),
                     dt=hv, name=name or dsys.name, params=defaults)
 
 
 def _law_function(dsys: DiscreteSystem, controller, hv: float, owner: str):
-    """(t, ξ, pv) ↦ μ: the controller as ``fd.simulate`` applies it on ``dsys`` at the step hv."""
+    """(t, ξ, params) ↦ μ: the controller as ``fd.simulate`` applies it on ``dsys`` at the step
+    hv, with ``params`` the parameter values {name: value} of the call."""
     from .simulation.laws import resolve, uses_scheme_feedback
 
     law = resolve(dsys, controller, owner)
     if law.kind == "callable":
-        def apply(t, xi, pv):
+        def apply(t, xi, params):
             mu = np.asarray(law.fn(xi), dtype=float).reshape(-1)
             if mu.shape != (dsys.m,):
                 raise InvalidInputError(f"{owner}: the controller returned shape {mu.shape}, expected ({dsys.m},)")
@@ -184,23 +192,26 @@ def _law_function(dsys: DiscreteSystem, controller, hv: float, owner: str):
     lin, K, tracking = law.lin, law.K, law.tracking
     scheme = dsys if isinstance(dsys, FLScheme) else None
 
-    def v_of(t, xi, pv):
-        v = K @ lin._phi(xi, pv)
+    def v_of(t, xi, num):
+        v = K @ num.phi(xi)
         if tracking is not None:
             v = v + tracking.offsets(lin, [t], scheme, hv)[0]
         return v
 
     if uses_scheme_feedback(dsys, law):      # θ ≠ 0: the feedback at the scheme's base point
-        def apply(t, xi, pv):
-            return dsys._feedback(xi, v_of(t, xi, pv), hv, pv)
+        def apply(t, xi, params):
+            num = dsys.numeric(params, hv)
+            return num.feedback(xi, v_of(t, xi, num.lin))
     elif tracking is None:                    # μ = α + βKΦ at ξ_k
-        def apply(t, xi, pv):
-            lin._check_regular(xi, pv)
-            return lin._gain_law(xi, law.kv, pv)[:, 0]
+        def apply(t, xi, params):
+            num = lin.numeric(params)
+            num.check_regular(xi)
+            return num.gain_law(xi, law.kv)
     else:
-        def apply(t, xi, pv):
-            lin._check_regular(xi, pv)
-            return lin._feedback_fun(xi, v_of(t, xi, pv), pv)[:, 0]
+        def apply(t, xi, params):
+            num = lin.numeric(params)
+            num.check_regular(xi)
+            return num.feedback(xi, v_of(t, xi, num))
     return law, apply
 
 
@@ -233,7 +244,7 @@ def law_to_control(dsys: DiscreteSystem, controller, params=None, name: str | No
     defaults = dict(zip(_names(system.params), pv0))
 
     def output(t, x, u, p):
-        return apply(float(t), np.asarray(u, float), _pv(system, defaults, p))
+        return apply(float(t), np.asarray(u, float), _call_params(defaults, p))
 
     return ct.nlsys(None, output, inputs=_names(dsys.x), outputs=_names(dsys.u), dt=hv,
                     name=name or f"law on {dsys.name}", params=defaults)
@@ -262,8 +273,8 @@ def closed_loop(dsys: DiscreteSystem, controller, params=None, name: str | None 
     defaults = dict(zip(_names(system.params), loop_params(system, law, params, owner)))
 
     def update(t, x, u, p):
-        xi, pv = np.asarray(x, float), _pv(system, defaults, p)
-        return dsys._step(xi, apply(float(t), xi, pv), hv, pv)
+        xi, call = np.asarray(x, float), _call_params(defaults, p)
+        return dsys.numeric(call, hv).step(xi, apply(float(t), xi, call))
 
     return ct.nlsys(update, None, inputs=0, outputs=_names(dsys.x), states=_names(dsys.x), dt=hv,
                     name=name or f"closed loop of {dsys.name}", params=defaults)

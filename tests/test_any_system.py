@@ -26,7 +26,7 @@ def pendulum_b():
 def test_parameters_reach_every_numeric_path(pendulum_b):
     P = pendulum_b
     lin = fd.linearize_by_outputs(P, [x1])
-    scheme = fd.fl_discretization(P, lin, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
     assert scheme.certificate(params={b: 2.0})
     assert scheme.certificate(params={"b": 0.5}, at=[0.3, -0.1])
     assert fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0]) is lin          # generic b
@@ -48,7 +48,7 @@ def test_parameters_reach_every_numeric_path(pendulum_b):
 def test_a_missing_parameter_is_named(pendulum_b):
     P = pendulum_b
     lin = fd.linearize_by_outputs(P, [x1])
-    scheme = fd.fl_discretization(P, lin, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
     for call in (lambda: scheme.certificate(), lambda: lin.check_regular([0.1, 0.0]),
                  lambda: fd.simulate(scheme, [0.3, 0.1], fd.LinearLaw([[-1, -2]], lin), 0.01, 1.0),
                  lambda: lin.controller([[-1, -2]]), lambda: lin.phi_numeric([0.1, 0.2])):
@@ -97,7 +97,7 @@ def test_the_users_step_symbol_is_kept(paper):
     dt = sp.Symbol("dt", positive=True)
     euler = fd.euler_discretization(paper.extended, dt)
     assert euler.h is dt and dt in euler.F.free_symbols
-    assert fd.fl_discretization(paper.extended, paper.linearization, fd.midpoint_map(), dt).h is dt
+    assert fd.fl_discretization(paper.linearization, fd.midpoint_map(), dt).h is dt
 
 
 def test_states_named_like_the_new_inputs():
@@ -145,7 +145,7 @@ def test_the_unicycle_angle_is_continuous_and_all_methods_agree():
 
 def test_simulate_never_calls_sympy_solve(monkeypatch):
     ex = fd.examples.pvtol()
-    scheme = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+    scheme = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
 
     def forbidden(*args, **kwargs):
         raise AssertionError("sympy.solve on the hot path")

@@ -19,8 +19,8 @@ x1, x2, u = sp.symbols("x1 x2 u", real=True)
 h = sp.Symbol("h", positive=True)
 EX = fd.examples.paper_example()
 SYS, LIN = EX.extended, EX.linearization
-FWD = fd.fl_discretization(SYS, LIN, fd.forward_euler_map(), 0.01)
-MID = fd.fl_discretization(SYS, LIN, fd.midpoint_map(), 0.01)
+FWD = fd.fl_discretization(LIN, fd.forward_euler_map(), 0.01)
+MID = fd.fl_discretization(LIN, fd.midpoint_map(), 0.01)
 EUL = fd.euler_discretization(SYS, 0.01)
 TRAJ = fd.simulate(EUL, EX.x0, EX.controller, T=0.05)
 LANDER = fd.examples.lander()
@@ -84,8 +84,8 @@ ROWS = [
     ("euler: h symbol", lambda: fd.euler_discretization(PEND, sp.Symbol("k")), E.StepSizeError, "positive=True"),
     ("euler: h clash", lambda: fd.euler_discretization(LANDER.system, sp.Symbol("h", positive=True)), E.SymbolClashError, "also a state"),
     ("euler: None", lambda: fd.euler_discretization(None, 0.1), E.InvalidInputError, "euler_discretization"),
-    ("fl: lin None", lambda: fd.fl_discretization(SYS, None, fd.forward_euler_map(), h), E.InvalidInputError, "Linearization"),
-    ("fl: map None", lambda: fd.fl_discretization(SYS, LIN, None, h), E.InvalidInputError, "DiscretizationMap"),
+    ("fl: lin None", lambda: fd.fl_discretization(None, fd.forward_euler_map(), h), E.InvalidInputError, "Linearization"),
+    ("fl: map None", lambda: fd.fl_discretization(LIN, None, h), E.InvalidInputError, "DiscretizationMap"),
     ("induced: not a map", lambda: fd.induced_scheme(PEND, fd.AffineMap(0, 2, "bad"), h), E.NotADiscretizationMapError, "axiom"),
     ("step: shape", lambda: EUL.step([1, 2], [0, 0]), E.DimensionError, "Euler scheme"),
     ("step: nan", lambda: EUL.step([NAN, 0, 0, 0, 0], [0, 0]), E.NonFiniteError, "not finite"),

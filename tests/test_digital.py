@@ -242,7 +242,7 @@ def test_the_lqr_design_tends_to_the_continuous_one(ex, schemes):
 
 def test_chain_gain_places_repeated_poles():
     h = 0.1
-    s = fd.fl_discretization(*_chain_system(), fd.forward_euler_map(), h)
+    s = fd.fl_discretization(_chain_system()[1], fd.forward_euler_map(), h)
     Ah, Bh = s.linear_matrices(h)
     K = chain_gain(Ah, Bh, [3, 1], [np.poly([0.5, 0.5, 0.5]), np.poly([0.2])])
     np.testing.assert_allclose(np.poly(Ah[:3, :3] + Bh[:3, :1] @ K[:1, :3]), np.poly([0.5] * 3), atol=1e-10)

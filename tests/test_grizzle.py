@@ -29,7 +29,7 @@ def euler_verdict(paper, euler):
 
 @pytest.fixture(scope="module")
 def lifted(paper):
-    return fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), h)
+    return fd.fl_discretization(paper.linearization, fd.forward_euler_map(), h)
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +110,7 @@ def test_lifted_records_are_the_kalman_spans_in_z(paper, lifted_verdict):
 
 
 def test_implicit_schemes_and_other_objects_are_refused(paper):
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.midpoint_map(), h)
+    scheme = fd.fl_discretization(paper.linearization, fd.midpoint_map(), h)
     with pytest.raises(InvalidInputError, match="implicit"):
         fd.grizzle_test(scheme)
     with pytest.raises(InvalidInputError, match="DiscreteSystem"):

@@ -81,7 +81,7 @@ def test_floating_point_verdicts_claim_no_bound(paper, make):
     if make == "unicycle euler":
         scheme = fd.examples.unicycle().scheme("euler", h)
     else:
-        scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), h)
+        scheme = fd.fl_discretization(paper.linearization, fd.forward_euler_map(), h)
     v = fd.grizzle_test(scheme)
     assert "floating point" in v.reason and "no probability bound" in v.reason
     assert "Schwartz–Zippel" not in v.reason

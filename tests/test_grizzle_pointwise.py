@@ -158,7 +158,7 @@ def test_operating_point_preimages_may_move_the_input():
     g, c, R, L, r = sp.symbols("g c R L r", positive=True)
     maglev = fd.ControlAffineSystem([x1, x2, x3], [x2, g - c * x3**2 / x1**2, -R * x3 / L],
                                     [[0], [0], [1 / L]], [u], params=[g, c, R, L, r])
-    lifted = fd.fl_discretization(maglev, fd.linearize_by_outputs(maglev, [x1 - r]),
+    lifted = fd.fl_discretization(fd.linearize_by_outputs(maglev, [x1 - r]),
                                   fd.forward_euler_map(), h)
     values = {g: 9.81, c: 1.0, R: 1.0, L: 0.1, r: 0.5}
     for params in (None, values):

@@ -515,6 +515,6 @@ def test_check_regular_refuses_a_state_outside_the_declared_domain():
     lin.check_regular([0.6, 0.0])
     with pytest.raises(fd.errors.DomainError, match=r"x1 > 0 fails .*x1 = -0\.6"):
         lin.check_regular([-0.6, 0.0])
-    scheme = fd.fl_discretization(pole, lin, fd.forward_euler_map(), 0.1)
+    scheme = fd.fl_discretization(lin, fd.forward_euler_map(), 0.1)
     with pytest.raises(fd.errors.DomainError, match="x1 > 0 fails"):
         scheme.certificate(at=[-0.6, 0.0])

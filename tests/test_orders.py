@@ -24,7 +24,7 @@ def test_orders_on_the_paper_example(paper, name, kind):
     if kind == "induced":
         scheme = fd.induced_scheme(paper.extended, make(), h)
     else:
-        scheme = fd.fl_discretization(paper.extended, paper.linearization, make(), h)
+        scheme = fd.fl_discretization(paper.linearization, make(), h)
     errors = local_error(scheme, paper.x0, [0.3, -0.5], HS)
     assert abs(observed_order(errors, HS) - 1 - order) < 0.15
 
@@ -46,7 +46,7 @@ def test_orders_on_random_systems(r):
     mu = np.linspace(0.3, -0.4, r.system.m)
     hs = 0.01 * 2.0 ** -np.arange(4)
     for name, (make, order) in ORDERS.items():
-        scheme = fd.fl_discretization(r.system, lin, make(), h)
+        scheme = fd.fl_discretization(lin, make(), h)
         errors = local_error(scheme, x0, mu, hs)
         # A scheme that happens to be exact on this system (error at round-off) has no order to fit.
         assume(np.min(errors) > 1e-11)

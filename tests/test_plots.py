@@ -53,7 +53,7 @@ def _contrast(hex_color: str) -> float:
 
 @pytest.fixture(scope="module")
 def runs(paper):
-    lifted = fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), sp.Symbol("h", positive=True))
+    lifted = fd.fl_discretization(paper.linearization, fd.forward_euler_map(), sp.Symbol("h", positive=True))
     euler = fd.euler_discretization(paper.extended, sp.Symbol("h", positive=True))
     return {"lifted": fd.simulate(lifted, paper.x0, paper.controller, 0.05, 2.0),
             "Euler": fd.simulate(euler, paper.x0, paper.controller, 0.05, 2.0)}, lifted

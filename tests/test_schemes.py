@@ -84,7 +84,7 @@ def test_newton_failure_is_reported():
 
 @pytest.mark.parametrize("name", MAPS)
 def test_certificate_on_the_paper_example(paper, name):
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, MAPS[name](), h)
+    scheme = fd.fl_discretization(paper.linearization, MAPS[name](), h)
     verdict = scheme.certificate(at=paper.x0)
     assert verdict, verdict.reason
     assert "symbolically" in verdict.reason
@@ -92,7 +92,7 @@ def test_certificate_on_the_paper_example(paper, name):
 
 @pytest.mark.parametrize("name", MAPS)
 def test_the_papers_feedback_is_exact_only_for_the_forward_map(paper, name):
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, MAPS[name](), h)
+    scheme = fd.fl_discretization(paper.linearization, MAPS[name](), h)
     verdict = scheme.certificate(at=paper.x0, feedback="paper")
     assert bool(verdict) == (name == "forward")
     if name != "forward":
@@ -102,7 +102,7 @@ def test_the_papers_feedback_is_exact_only_for_the_forward_map(paper, name):
 @pytest.mark.parametrize("name", MAPS)
 def test_linear_form(paper, name):
     R = MAPS[name]()
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, R, h)
+    scheme = fd.fl_discretization(paper.linearization, R, h)
     A, B = sp.Matrix(paper.linearization.A), sp.Matrix(paper.linearization.B)
     Ah, Bh = scheme.linear_form
     I = sp.eye(5)
@@ -113,7 +113,7 @@ def test_linear_form(paper, name):
 
 def test_forward_linear_form_is_the_papers_corrected(paper):
     """ex1_dlin with its typo corrected: z2⁺ = z2 + h z3 (the paper prints h z4)."""
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(paper.linearization, fd.forward_euler_map(), h)
     Ah, Bh = scheme.linear_form
     z = sp.Matrix(sp.symbols("z1:6"))
     v1, v2 = sp.symbols("v1 v2")
@@ -124,7 +124,7 @@ def test_forward_linear_form_is_the_papers_corrected(paper):
 
 def test_forward_fl_scheme_closed_form_and_newton_agree(paper):
     lin = paper.linearization
-    scheme = fd.fl_discretization(paper.extended, lin, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
     closed = scheme.explicit_form(paper.x0)
     assert closed is not None
     fun = fd.numeric.compile_matrix(closed, scheme.x, scheme.u, (scheme.h,), ())
@@ -137,7 +137,7 @@ def test_forward_fl_scheme_closed_form_and_newton_agree(paper):
 
 def test_image_form_is_ex1_disc_nonlin(paper):
     lin, s = paper.linearization, paper.extended
-    scheme = fd.fl_discretization(s, lin, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
     expected = lin.phi + scheme.h * lin.jacobian * s.rhs
     assert sp.expand(scheme.image_form - expected) == sp.zeros(5, 1)
 
@@ -145,7 +145,7 @@ def test_image_form_is_ex1_disc_nonlin(paper):
 def test_base_point_and_feedback(paper):
     """For θ ≠ 0 the feedback is evaluated where the scheme evaluates the field, not at ξ_k."""
     lin = paper.linearization
-    scheme = fd.fl_discretization(paper.extended, lin, fd.midpoint_map(), h)
+    scheme = fd.fl_discretization(lin, fd.midpoint_map(), h)
     xi, v = paper.x0, np.array([0.5, -0.3])
     y = scheme.base_point(xi, v, h=0.1)
     xn = scheme.step(xi, scheme.feedback(xi, v, h=0.1), h=0.1)
@@ -154,19 +154,19 @@ def test_base_point_and_feedback(paper):
 
 
 def test_feedback_on_the_singular_set_is_refused(paper):
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(paper.linearization, fd.forward_euler_map(), h)
     on_singular = np.array([0.0, 0.0, 0.0, 1.0, 1.0])  # 1 + x3 − w x4 = 0
     with pytest.raises(SingularPointError, match="singular set"):
         scheme.feedback(on_singular, [0.0, 0.0], h=0.01)
 
 
-def test_fl_discretization_needs_a_theta_map_and_its_own_linearization(paper):
+def test_fl_discretization_needs_a_theta_map_and_a_linearization(paper):
     p, q = sp.symbols("p q")
     other = fd.DiscretizationMap([p], [p + q + q**2], [p], [q], name="quadratic")
     with pytest.raises(InvalidInputError, match="θ-family"):
-        fd.fl_discretization(paper.extended, paper.linearization, other, h)
-    with pytest.raises(InvalidInputError, match="linearization"):
-        fd.fl_discretization(paper.system, paper.linearization, fd.forward_euler_map(), h)
+        fd.fl_discretization(paper.linearization, other, h)
+    with pytest.raises(InvalidInputError, match="Linearization"):
+        fd.fl_discretization(paper.extended, fd.forward_euler_map(), h)
 
 
 @settings(max_examples=6)
@@ -174,7 +174,7 @@ def test_fl_discretization_needs_a_theta_map_and_its_own_linearization(paper):
 def test_certificate_on_random_systems(r):
     lin = fd.linearize_by_outputs(r.system, r.outputs)
     for name, make in MAPS.items():
-        verdict = fd.fl_discretization(r.system, lin, make(), h).certificate(samples=3)
+        verdict = fd.fl_discretization(lin, make(), h).certificate(samples=3)
         assert verdict, (name, verdict.reason)
 
 
@@ -183,7 +183,7 @@ def test_certificate_on_random_systems(r):
 def test_implicit_step_agrees_with_the_explicit_form(r):
     """Where the scheme has a closed form (forward map), Newton on Φ gives the same step."""
     lin = fd.linearize_by_outputs(r.system, r.outputs)
-    scheme = fd.fl_discretization(r.system, lin, fd.forward_euler_map(), h)
+    scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
     n, m = r.system.n, r.system.m
     closed = scheme.explicit_form([0] * n)
     assert closed is not None
@@ -205,7 +205,7 @@ def test_newton_from_a_given_start_finds_the_other_root():
 
 
 def test_certificate_with_a_given_feedback_is_labelled_as_such(paper):
-    scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.midpoint_map(), h)
+    scheme = fd.fl_discretization(paper.linearization, fd.midpoint_map(), h)
     ours = scheme.certificate(at=paper.x0, feedback=lambda xi, v: scheme.feedback(xi, v, h=1e-2))
     assert ours and "the given feedback" in ours.reason and "symbolically" not in ours.reason
     with pytest.raises(InvalidInputError, match="feedback must be"):
@@ -226,7 +226,7 @@ def test_numeric_linear_form_is_the_symbolic_one(theta, degrees):
 
 
 def test_fl_scheme_linear_matrices_use_its_theta(paper):
-    s = fd.fl_discretization(paper.extended, paper.linearization, fd.theta_map(0.3), h)
+    s = fd.fl_discretization(paper.linearization, fd.theta_map(0.3), h)
     Ahs, Bhs = s.linear_form
     Ah, Bh = s.linear_matrices(0.02)
     np.testing.assert_allclose(Ah, np.array(Ahs.subs(s.h, 0.02), float), rtol=1e-12, atol=1e-14)
@@ -263,7 +263,7 @@ def test_monod_linearization_and_certificates():
     assert lin.verify(method="symbolic")
     numeric = lin.verify(params=values)
     assert numeric and "Schwartz–Zippel" in numeric.reason
-    mid = fd.fl_discretization(system, lin, fd.midpoint_map(), 0.1)
+    mid = fd.fl_discretization(lin, fd.midpoint_map(), 0.1)
     cert = mid.certificate(at=[0.3, 1.0], params=values)
     assert cert and "Schwartz–Zippel" in cert.reason
     assert mid.certificate(at=[0.3, 1.0], params=values, method="symbolic")
@@ -322,10 +322,10 @@ def test_identically_zero_decides_structure_without_simplifying():
 
 def _schemes_and_calls(paper):
     lin = paper.linearization
-    mid = fd.fl_discretization(paper.extended, lin, fd.midpoint_map(), 0.01)
+    mid = fd.fl_discretization(lin, fd.midpoint_map(), 0.01)
     euler = fd.euler_discretization(paper.extended, h)
     return {
-        "fl_discretization": lambda **kw: fd.fl_discretization(paper.extended, lin, fd.midpoint_map(),
+        "fl_discretization": lambda **kw: fd.fl_discretization(lin, fd.midpoint_map(),
                                                                0.01, **kw),
         "certificate": lambda **kw: mid.certificate(at=paper.x0, **kw),
         "certificate symbolic": lambda **kw: mid.certificate(at=paper.x0, method="symbolic", **kw),
@@ -381,6 +381,6 @@ def test_bad_progress_and_timeout_are_named(paper):
     with pytest.raises(InvalidInputError, match="progress"):
         lin.verify(progress="verbose")
     with pytest.raises(InvalidInputError, match="timeout"):
-        fd.fl_discretization(paper.extended, lin, fd.midpoint_map(), 0.01, timeout=-1)
+        fd.fl_discretization(lin, fd.midpoint_map(), 0.01, timeout=-1)
     with pytest.raises(InvalidInputError, match="method"):
         lin.verify(method="exact")

@@ -30,8 +30,8 @@ def ex():
 @pytest.fixture(scope="module")
 def schemes(ex):
     ext, lin = ex.extended, ex.linearization
-    return {"forward": fd.fl_discretization(ext, lin, fd.forward_euler_map(), H),
-            "midpoint": fd.fl_discretization(ext, lin, fd.midpoint_map(), H),
+    return {"forward": fd.fl_discretization(lin, fd.forward_euler_map(), H),
+            "midpoint": fd.fl_discretization(lin, fd.midpoint_map(), H),
             "euler": fd.euler_discretization(ext, H)}
 
 
@@ -544,7 +544,7 @@ def pole():
 def test_a_step_across_the_domain_boundary_is_named(pole, kind, method):
     s, lin, law = pole
     scheme = (fd.euler_discretization(s, 0.1) if kind == "euler"
-              else fd.fl_discretization(s, lin, fd.forward_euler_map(), 0.1))
+              else fd.fl_discretization(lin, fd.forward_euler_map(), 0.1))
     with pytest.raises(LeftDomainError) as info:
         simulate(scheme, [0.05, -1.0], law, T=1.0, method=method)
     err = info.value

@@ -164,7 +164,7 @@ class Example:
         R = {"lifted forward": maps.forward_euler_map, "lifted backward": maps.backward_euler_map,
              "lifted midpoint": maps.midpoint_map}[kind]()
         return self.extended._memoized(("scheme", kind, h),
-                                       lambda: fl_discretization(self.extended, self.linearization, R, h))
+                                       lambda: fl_discretization(self.linearization, R, h))
 
     def __repr__(self) -> str:
         return f"Example({self.name!r}: {self.description})"

@@ -104,7 +104,7 @@ def grizzle_test(dsys, at=None, u0=None, params=None, progress=None, method: str
     >>> v = fd.grizzle_test(euler, at=[0, 0, 0, 0, 0])
     >>> bool(v), v.witness["step"], v.witness["fields"]
     (False, 1, ('D1,1', 'K1'))
-    >>> lifted = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), h)
+    >>> lifted = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), h)
     >>> [s.dim_D_next for s in fd.grizzle_test(lifted).steps]
     [2, 4, 5]
     """

@@ -114,8 +114,9 @@ class FeedbackLaw(Frozen):
         >>> ex.controller([0.0, 0.0, 0.0, 0.0, 0.0]).tolist()
         [0.0, 0.0]
         """
-        x = self.linearization._point(x)
-        self.linearization._check_regular(x, self.pv)
+        num = self.linearization.numeric(self.params)
+        x = num.point(x)
+        num.check_regular(x)
         return self._fun(x, self.pv)[:, 0]
 
     def __repr__(self) -> str:

@@ -4,6 +4,7 @@ regularity check, pole placement in z)."""
 
 from __future__ import annotations
 
+import threading
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -11,21 +12,25 @@ import numpy as np
 import sympy as sp
 
 from .. import _singular
+from .._branches import branch_through
 from .._frozen import Frozen
-from .._params import param_point
+from .._params import ParameterValues, param_point
 from .._sym import as_count, as_point, fresh_symbols, residual_is_zero
 from ..budget import Budget
-from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteError
+from ..errors import InvalidInputError
 from ..geometry import jacobian
-from ..numeric import compile_batch, compile_matrix, newton
 from ..verdict import Verdict
 from .formulas import (FLOAT_CAVEAT, Degree, bound_text, check_at_points, closed_loop_degree,
                        determinant, field_residual, grid_size, is_rational_data, mat_add, mat_mul,
                        numeric_matrix, schwartz_zippel)
+from .numeric_side import CompiledLinearization, LinearizationNumeric
 from .static import brunovsky
 
 if TYPE_CHECKING:  # the law module imports this one
     from .law import FeedbackLaw
+
+#: How many parameter values :meth:`Linearization.numeric` keeps a bound object for.
+NUMERIC_CACHE_SIZE = 32
 
 
 class Linearization(Frozen):
@@ -91,6 +96,8 @@ class Linearization(Frozen):
         taken = system.symbol_names
         self.v = fresh_symbols("v", system.m, taken, real=True)
         self.z = fresh_symbols("z", system.n, taken | {s.name for s in self.v}, real=True)
+        self._numeric_cache = {}
+        self._numeric_lock = threading.Lock()
         self._freeze()
 
     @cached_property
@@ -265,66 +272,88 @@ class Linearization(Frozen):
         return Verdict(False, "the residual DΦ(f + g(α + βv)) − (AΦ + Bv) does not simplify to zero",
                        witness=res, steps=(("residual", res),))
 
-    # --- numeric side: public methods take params={...}; the _-methods a tuple of floats -------
+    # --- numeric side -----------------------------------------------------------------------
     @cached_property
-    def _phi_fun(self):
-        return compile_matrix(self.phi, self.system.x, self.system.params)
+    def _compiled(self) -> CompiledLinearization:
+        return CompiledLinearization(self, self._det_jacobian, self._det_gamma)
 
-    @cached_property
-    def _dphi_fun(self):
-        return compile_matrix(self.jacobian, self.system.x, self.system.params)
+    def numeric(self, params=None) -> LinearizationNumeric:
+        """The numeric side bound to parameter values: Φ, DΦ, Φ⁻¹ by Newton's method, the
+        feedback and the singular set as float callables (see :class:`LinearizationNumeric`).
 
-    @cached_property
+        The compiled functions are shared by every set of values; the bound object is kept per
+        set of values (the last NUMERIC_CACHE_SIZE sets), so repeated calls are cheap. Thread-safe.
+
+        Parameters
+        ----------
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+
+        Returns
+        -------
+        LinearizationNumeric
+
+        Raises
+        ------
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.kinematic_car()
+        >>> num = ex.linearization.numeric({"L": 2.5})
+        >>> num.values, num is ex.linearization.numeric({"L": 2.5})
+        (ParameterValues(L=2.5), True)
+        >>> num.phi(ex.x0).round(3).tolist()
+        [-1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
+        """
+        values = ParameterValues(self.system.params, self.system.param_values(params))
+        with self._numeric_lock:
+            found = self._numeric_cache.get(values)
+            if found is None:
+                if len(self._numeric_cache) >= NUMERIC_CACHE_SIZE:
+                    self._numeric_cache.pop(next(iter(self._numeric_cache)))
+                found = LinearizationNumeric(self, values, self._compiled)
+                self._numeric_cache[values] = found
+            return found
+
+    # Positional parameter values for simulation/loops.py, which has not moved to numeric().
+    def _bound(self, pv) -> LinearizationNumeric:
+        found = self._numeric_cache.get(pv)
+        return found if found is not None else self.numeric(dict(zip(self.system.params, pv)))
+
+    def _phi(self, x, pv) -> np.ndarray:
+        return self._compiled.phi(x, pv)[:, 0]
+
+    def _check_regular(self, x, pv) -> None:
+        self._bound(pv).check_regular(x)
+
+    def _inverse(self, z, guess, pv, tol=1e-13, maxiter=50, admissible=None) -> np.ndarray:
+        return self._bound(pv).inverse(z, guess, tol, maxiter, admissible)
+
+    def _inverse_along(self, z0, z1, start, pv, pieces: int = 8) -> np.ndarray:
+        return self._bound(pv).inverse_along(z0, z1, start, pieces)
+
+    @property
     def _phi_batch(self):
-        """Φ on a batch of points: (P, n) → (P, n)."""
-        return compile_batch(self.phi, self.system.x, self.system.params)
+        return self._compiled.phi_batch
 
-    @cached_property
+    @property
     def _factors_batch(self):
-        """The factors of the singular set on a batch of points: (P, n) → (P, f)."""
-        return compile_batch(sp.Matrix(list(self.singular_set) or [1]), self.system.x, self.system.params)
+        return self._compiled.factors
 
-    @cached_property
+    @property
     def _gain_law(self):
-        """(x, gains, params) ↦ α(x) + β(x)KΦ(x) with the m×n gain flattened: one compiled law
-        for every gain."""
-        s = self.system
-        ks = [sp.Dummy(f"k{i}") for i in range(s.m * s.n)]
-        law = self.alpha + self.beta * sp.Matrix(s.m, s.n, ks) * self.phi
-        return compile_matrix(law, s.x, ks, s.params)
+        return self._compiled.gain_law
 
-    @cached_property
-    def _closed_rhs(self):
-        """(x, gains, params) ↦ f + g(α + βKΦ), as a list of floats (pure Python: the continuous
-        closed loop of a reference solution, for every gain)."""
-        from ..numeric import compile_scalar
-
-        s = self.system
-        ks = [sp.Dummy(f"k{i}") for i in range(s.m * s.n)]
-        law = self.alpha + self.beta * sp.Matrix(s.m, s.n, ks) * self.phi
-        closed = s.rhs.xreplace(dict(zip(s.u, law)))
-        return compile_scalar(sp.Matrix(closed), s.x, ks, s.params)
-
-    @cached_property
+    @property
     def _feedback_fun(self):
-        """(x, v, params) ↦ α(x) + β(x)v."""
-        return compile_matrix(self.feedback, self.system.x, self.v, self.system.params)
+        return self._compiled.feedback
 
-    @cached_property
-    def _regularity_fun(self):
-        """(Φ, det DΦ, det Γ, the factors, the parameter factors) at a point."""
-        s = self.system
-        parts = list(self.phi) + [self._det_jacobian, self._det_gamma]
-        parts += list(self.singular_set) + list(self.singular_parameters)
-        return compile_matrix(sp.Matrix(parts), s.x, s.params)
-
-    def _point(self, x, what="x") -> np.ndarray:
-        x = np.asarray(x, dtype=float) if not isinstance(x, np.ndarray) else x.astype(float)
-        if x.shape != (self.system.n,):
-            raise DimensionError(f"{self.system.name}: {what} has shape {x.shape}, expected ({self.system.n},)")
-        if not np.all(np.isfinite(x)):
-            raise NonFiniteError(f"{self.system.name}: the point {what} = {x.tolist()} is not finite")
-        return x
+    @property
+    def _branch_funs(self):
+        return self._compiled.branches
 
     def phi_numeric(self, x, params=None) -> np.ndarray:
         """Φ(x) as a float array.
@@ -355,10 +384,8 @@ class Linearization(Frozen):
         >>> ex.linearization.phi_numeric(ex.x0).round(3).tolist()
         [0.46, 0.2, 0.1, 0.2, 0.0]
         """
-        return self._phi(self._point(x), self.system.param_values(params))
-
-    def _phi(self, x, pv) -> np.ndarray:
-        return self._phi_fun(x, pv)[:, 0]
+        num = self.numeric(params)
+        return num.phi(num.point(x))
 
     def check_regular(self, x, params=None) -> None:
         """Raise if ``x`` is not a regular point: DomainError when x breaks the system's declared
@@ -398,14 +425,8 @@ class Linearization(Frozen):
         ...
         fldisc.errors.SingularPointError: Example 1 extended by one integrator on u2: -w*x4 + x3 + 1 = 0 at x = [0.0, 0.0, -1.0, 0.0, 0.0]: the point lies on the singular set {-w*x4 + x3 + 1 = 0}
         """
-        self._check_regular(self._point(x), self.system.param_values(params))
-
-    def _check_regular(self, x, pv) -> None:
-        outside = self.system.domain_message(x, pv)
-        if outside is not None:
-            raise DomainError(f"{self.system.name}: x = {[float(v) for v in x]} lies outside "
-                              f"the system's declared domain: {outside}")
-        _singular.check_point(self, x, pv, self._regularity_fun)
+        num = self.numeric(params)
+        num.check_regular(num.point(x))
 
     def inverse(self, z, guess, params=None, tol: float = 1e-13, maxiter: int = 50) -> np.ndarray:
         """Φ⁻¹(z) by Newton's method from ``guess``: the branch of the inverse through ``guess``
@@ -452,33 +473,8 @@ class Linearization(Frozen):
         >>> bool(np.allclose(x, ex.x0))
         True
         """
-        z = self._point(z, "z")
-        return self._inverse(z, self._point(guess, "guess"), self.system.param_values(params), tol, maxiter)
-
-    def _inverse(self, z, guess, pv, tol=1e-13, maxiter=50, admissible=None) -> np.ndarray:
-        """Φ⁻¹(z) by Newton from ``guess`` (damped and kept where ``admissible`` holds, if given)."""
-        self._check_regular(guess, pv)
-        return newton(lambda y: self._phi_fun(y, pv)[:, 0] - z, lambda y: self._dphi_fun(y, pv), guess,
-                      tol=tol, maxiter=maxiter if admissible is None else 4 * maxiter,
-                      scale=1.0 + float(np.max(np.abs(z))), admissible=admissible,
-                      what=f"{self.system.name}: Φ⁻¹(z) at z = {z.tolist()} from {guess.tolist()}")
-
-    def _inverse_along(self, z0, z1, start, pv, pieces: int = 8) -> np.ndarray:
-        """Φ⁻¹(z1) continued from ``start`` (a preimage of z0) along the segment from z0 to z1,
-        in ``pieces`` Newton solves: the branch of Φ⁻¹ followed continuously."""
-        y = start
-        for s in np.linspace(0.0, 1.0, pieces + 1)[1:]:
-            y = self._inverse(z0 + s * (z1 - z0), y, pv)
-        return y
-
-    @cached_property
-    def _branch_funs(self):
-        """Compiled closed-form branches of Φ⁻¹ where they are cheap (see :mod:`fldisc._branches`),
-        each (z, params) ↦ x; empty when there are none."""
-        from .._branches import closed_form_branches
-
-        branches = closed_form_branches(self.phi, self.system.x, self.z) or []
-        return [compile_matrix(sp.Matrix(b), self.z, self.system.params) for b in branches]
+        num = self.numeric(params)
+        return num.inverse(num.point(z, "z"), num.point(guess, "guess"), tol, maxiter)
 
     def inverse_expr(self, at) -> sp.ImmutableMatrix | None:
         """The closed-form Φ⁻¹(z) (in the symbols ``self.z``) on the branch through ``at``, or
@@ -512,8 +508,6 @@ class Linearization(Frozen):
         """
         point = as_point(self.system.x, at, "at", "inverse_expr")
         key = ("inverse_expr", tuple(point.values()))
-        from .._branches import branch_through
-
         return self._memoized(key, lambda: branch_through(self, tuple(point.values())))
 
     def pole_placement(self, poles) -> np.ndarray:

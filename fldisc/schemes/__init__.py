@@ -3,12 +3,12 @@ feedback-linearizable scheme of the main theorem with its certificate (``fl``), 
 schemes beyond the θ-family: linear two-step methods on the augmented state (``multistep``) and
 the exact discretization of the linear system (``exact``)."""
 
-from .base import (euler_discretization, fl_discretization, induced_parts, induced_scheme, linear_form,
+from .base import (euler_discretization, induced_parts, induced_scheme, linear_form,
                    linear_form_numeric)
 from .discrete import DiscreteSystem, check_step, step_value
 from .exact import ExactScheme, exact_linear_form, lifted_exact
 from .family import FAMILY, scheme_family
-from .fl import FLScheme
+from .fl import FLScheme, fl_discretization
 from .multistep import TWO_STEP_METHODS, TwoStepScheme, lifted_two_step
 from .standalone import MapSystem, discrete_system
 

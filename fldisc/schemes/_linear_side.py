@@ -33,7 +33,7 @@ class CompiledLinearForm:
         return compile_matrix(A, (self.h,)), compile_matrix(B, (self.h,))
 
     def _linear_matrices(self, h) -> tuple[np.ndarray, np.ndarray]:
-        hv = (self._h(h),)
+        hv = (self.step_size(h),)
         fa, fb = self._linear_fun
         return fa(hv), fb(hv)
 

@@ -20,13 +20,12 @@ import numpy as np
 import sympy as sp
 
 from .._sym import residual_is_zero
-from ..budget import Budget
 from ..errors import InvalidInputError, UndecidedError
 from ..linearization.formulas import check_at_points, exact_value
 from ..maps import DiscretizationMap, require_discretization_map
-from ..maps.base import _require_map
 from ..systems import ControlAffineSystem
-from .discrete import DiscreteSystem, _suffixed, check_step
+from ._linear_side import subs_vector
+from .discrete import DiscreteSystem, check_step, suffixed
 
 
 def euler_discretization(system: ControlAffineSystem, h) -> DiscreteSystem:
@@ -108,8 +107,39 @@ def identically_zero(mat) -> bool:
     return residual_is_zero(mat)[0]
 
 
-def _subs(expr, old, new):
-    return sp.Matrix(expr).subs(dict(zip(old, new)), simultaneous=True)
+def require_map(R, owner: str) -> DiscretizationMap:
+    """``R`` itself when it is a :class:`~fldisc.maps.DiscretizationMap`.
+
+    Parameters
+    ----------
+    R : object
+    owner : str
+        Named in the message.
+
+    Returns
+    -------
+    DiscretizationMap
+
+    Raises
+    ------
+    InvalidInputError
+        When R is not a DiscretizationMap.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.schemes.base import require_map
+    >>> require_map(fd.midpoint_map(), "doc").name
+    'midpoint map'
+    >>> require_map(0.5, "doc")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: doc: expected a DiscretizationMap (e.g. fd.forward_euler_map()), got float 0.5
+    """
+    if not isinstance(R, DiscretizationMap):
+        raise InvalidInputError(f"{owner}: expected a DiscretizationMap (e.g. fd.forward_euler_map()), "
+                                f"got {type(R).__name__} {R!r:.60}")
+    return R
 
 
 def induced_parts(system, R: DiscretizationMap, hs: sp.Symbol) -> dict:
@@ -149,21 +179,21 @@ def induced_parts(system, R: DiscretizationMap, hs: sp.Symbol) -> dict:
     """
     taken = system.symbol_names | {hs.name}
     x = sp.Matrix(system.x)
-    xn = _suffixed(system.x, "_next", taken)
-    y = _suffixed(system.x, "_base", taken)
-    X = _subs(system.rhs, system.x, y)
+    xn = suffixed(system.x, "_next", taken)
+    y = suffixed(system.x, "_base", taken)
+    X = subs_vector(system.rhs, system.x, y)
     P1, P2 = R.images(sp.Matrix(y), hs * X)
     psi_y = R.chart(sp.Matrix(y))
-    psi_x, psi_xn = R.chart(x), _subs(R.chart(x), system.x, xn)
+    psi_x, psi_xn = R.chart(x), subs_vector(R.chart(x), system.x, xn)
     base_is_start = identically_zero(P1 - psi_y)
     base_is_end = not base_is_start and identically_zero(P2 - psi_y)
     identity_chart = identically_zero(psi_x - x)
     if base_is_start:
-        target = _subs(P2, y, system.x)  # ψ(x_{k+1}) = P²(x_k, hX(x_k, u_k))
+        target = subs_vector(P2, y, system.x)  # ψ(x_{k+1}) = P²(x_k, hX(x_k, u_k))
         F = target if identity_chart else None
         return dict(F=F, residual=psi_xn - target, x_next=xn, aux=(), target=target)
     if base_is_end:
-        return dict(residual=_subs(P1, y, xn) - psi_x, x_next=xn, aux=())
+        return dict(residual=subs_vector(P1, y, xn) - psi_x, x_next=xn, aux=())
     return dict(residual=sp.Matrix.vstack(P1 - psi_x, P2 - psi_xn), x_next=xn, aux=y)
 
 
@@ -205,7 +235,7 @@ def induced_scheme(system: ControlAffineSystem, R: DiscretizationMap, h) -> Disc
     """
     if not isinstance(system, ControlAffineSystem):
         raise InvalidInputError(f"induced_scheme: expected a ControlAffineSystem, got {type(system).__name__}")
-    _require_map(R, "induced_scheme")
+    require_map(R, "induced_scheme")
     require_discretization_map(R, system.n)
     hs, hv = check_step(h, "induced_scheme", system.symbol_names)
     name = f"scheme of {system.name} induced by the {R.name}"
@@ -299,83 +329,3 @@ def linear_form_numeric(theta: float, A, B, h: float) -> tuple[np.ndarray, np.nd
     Ad, Bd, *_ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), float(h), method="gbt",
                                alpha=float(theta))
     return Ad, Bd
-
-
-def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h, progress=None,
-                      timeout=None):
-    """The scheme of the main theorem: the scheme induced on ``system`` by the lift
-    (Φ⁻¹ × Φ⁻¹)∘R∘TΦ of the θ-family map R on the linear coordinates of ``lin`` (an
-    :class:`~fldisc.schemes.FLScheme`).
-
-    For the forward map it is ξ_{k+1} = Φ⁻¹(Φ(ξ_k) + h DΦ(ξ_k)(F(ξ_k) + G(ξ_k)μ_k))
-    (paper: ``ex1_disc_nonlin``), solved numerically for ξ_{k+1} by Newton on Φ.
-
-    Parameters
-    ----------
-    system : ControlAffineSystem
-        The (extended) system, F + Gμ.
-    lin : Linearization
-        A linearization of ``system`` (gives Φ, α, β, A, B).
-    R : AffineMap
-        The θ-family map on the linear side (forward, backward, midpoint, ``theta_map``).
-    h : sympy Symbol or float
-        A positive symbol (kept) or a positive number.
-    progress : None, True, callable or Budget, optional
-        Progress reports (see :class:`fldisc.budget.Budget`); a callable may raise to stop.
-    timeout : float, optional
-        Seconds allowed; TimeLimitError names the step reached.
-
-    Returns
-    -------
-    FLScheme
-        In z = Φ(ξ) and with its discrete feedback, z_{k+1} = A_h z_k + B_h v_k (see
-        :meth:`FLScheme.certificate`).
-
-    Raises
-    ------
-    InvalidInputError
-        When the arguments are of the wrong types, ``lin`` linearizes another system, or R is
-        not an :class:`~fldisc.maps.AffineMap`.
-    NotADiscretizationMapError
-        When R violates an axiom.
-    StepSizeError, SymbolClashError
-        When h is not a valid step, or its symbol is one of the system's (or v, z).
-    TimeLimitError
-        When ``timeout`` runs out.
-
-    Examples
-    --------
-    >>> import sympy as sp, fldisc as fd
-    >>> ex = fd.examples.paper_example()
-    >>> scheme = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
-    >>> bool(scheme.certificate(at=ex.x0))
-    True
-    """
-    from ..linearization import Linearization
-    from ..maps import AffineMap, lift_map
-    from .fl import FLScheme
-
-    if not isinstance(system, ControlAffineSystem):
-        raise InvalidInputError(f"fl_discretization: expected a ControlAffineSystem, got {type(system).__name__}")
-    if not isinstance(lin, Linearization):
-        raise InvalidInputError(f"fl_discretization: expected a Linearization as the second argument, got "
-                                f"{type(lin).__name__}")
-    _require_map(R, "fl_discretization")
-    if lin.system != system:
-        raise InvalidInputError(f"fl_discretization: the linearization is of {lin.system.name}, "
-                                f"not of {system.name}")
-    if not isinstance(R, AffineMap):
-        raise InvalidInputError(
-            f"fl_discretization: the main theorem needs a map on the linear side whose induced "
-            f"scheme of dz/dt = Az + Bv is linear; fldisc builds it for the θ-family "
-            f"(forward, backward, midpoint, theta_map), not for {R!r}")
-    with Budget(f"fl_discretization ({system.name})", progress, timeout, total=3) as budget:
-        budget.step(f"checking the {R.name}")
-        require_discretization_map(R, system.n)
-        hs, hv = check_step(h, "fl_discretization", system.symbol_names | {s.name for s in lin.v + lin.z})
-        lifted = lift_map(R, lin)
-        budget.step("the scheme the lifted map induces")
-        parts = induced_parts(system, lifted, hs)
-        budget.step("the scheme's linear form")
-        name = f"FL scheme of {system.name} ({R.name} lifted through Φ)"
-        return FLScheme(system, lin, R, lifted, hs, hv, parts, name)

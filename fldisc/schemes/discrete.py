@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 import numbers
+import threading
 from functools import cached_property
 
 import numpy as np
 import sympy as sp
 
 from .._frozen import Frozen
+from .._params import ParameterValues
 from .._sym import fresh_symbol
 from ..errors import (DimensionError, DomainError, InvalidInputError, NonFiniteError, StepSizeError,
                       SymbolClashError)
@@ -107,8 +109,37 @@ def check_step(h, owner: str = "scheme", taken: set[str] = frozenset()) -> tuple
     return fresh_symbol("h", set(taken), positive=True), step_value(h, owner)
 
 
-def _suffixed(x, suffix: str, taken: set[str]) -> tuple[sp.Symbol, ...]:
-    """Symbols named <x_i><suffix> (more underscores while a name is taken)."""
+#: How many (parameter values, step) pairs :meth:`DiscreteSystem.numeric` keeps.
+NUMERIC_CACHE_SIZE = 32
+
+
+def suffixed(x, suffix: str, taken: set[str]) -> tuple[sp.Symbol, ...]:
+    """Symbols named <x_i><suffix>, with more underscores while a name is taken.
+
+    Parameters
+    ----------
+    x : sequence of sympy Symbol
+    suffix : str
+    taken : set of str
+        Names to avoid.
+
+    Returns
+    -------
+    tuple of sympy Symbol
+        Real symbols, one per entry of x.
+
+    Raises
+    ------
+    InvalidInputError
+        When no free names are found.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.schemes.discrete import suffixed
+    >>> suffixed(sp.symbols("x y"), "_next", {"x_next"})
+    (x__next, y__next)
+    """
     for k in range(12):
         names = [f"{s.name}{'_' * k}{suffix}" for s in x]
         if not set(names) & taken:
@@ -198,7 +229,7 @@ class DiscreteSystem(Frozen):
         self.h_value = None if h_value is None else step_value(h_value, name)
         self.x, self.u, self.params = system.x, system.u, system.params
         taken = system.symbol_names | {h.name}
-        self.x_next = tuple(x_next) if x_next is not None else _suffixed(self.x, "_next", taken)
+        self.x_next = tuple(x_next) if x_next is not None else suffixed(self.x, "_next", taken)
         self.aux = tuple(aux)
         self.F = None if F is None else sp.ImmutableMatrix(F)
         if residual is None:
@@ -214,6 +245,8 @@ class DiscreteSystem(Frozen):
             guess = sp.Matrix.vstack(euler, *([sp.Matrix(self.x)] if self.aux else []))
         self.guess = sp.ImmutableMatrix(guess)
         self.tol, self.maxiter = tol, maxiter
+        self._numeric_cache = {}
+        self._numeric_lock = threading.Lock()
         self._init_more()
         self._freeze()
 
@@ -262,15 +295,38 @@ class DiscreteSystem(Frozen):
         return (compile_matrix(self.residual, *groups), compile_matrix(J, *groups),
                 compile_matrix(self.guess, *self._groups()))
 
-    def _h(self, h) -> float:
+    def step_size(self, h=None) -> float:
+        """The numeric step: ``h`` checked, or the scheme's ``h_value`` when h is None.
+
+        Parameters
+        ----------
+        h : float, optional
+            A step (default: ``h_value``).
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        StepSizeError
+            When h is None and the step is symbolic, or h is not a positive finite number.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> euler = fd.examples.paper_example().scheme("euler")
+        >>> euler.step_size(), euler.step_size(0.5)
+        (0.01, 0.5)
+        """
         if h is None:
             if self.h_value is None:
                 raise StepSizeError(f"{self.name}: h is symbolic here; pass a numeric h")
             return self.h_value
         return step_value(h, self.name)
 
-    def _args(self, x, u, h, params):
-        """(x, u, h, parameter values) checked: shapes, finiteness, step, params."""
+    def _xu(self, x, u):
+        """(x, u) as float arrays, checked: shapes and finiteness."""
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
         if x.shape != (self.n,) or u.shape != (self.m,):
@@ -278,7 +334,7 @@ class DiscreteSystem(Frozen):
                                  f"expected ({self.n},) and ({self.m},)")
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
             raise NonFiniteError(f"{self.name}: x_k = {x.tolist()}, u_k = {u.tolist()} is not finite")
-        return x, u, self._h(h), self.system.param_values(params, self.name)
+        return x, u
 
     def solve_step(self, x, u, h=None, params=None, start=None) -> np.ndarray:
         """All unknowns (x_{k+1}, y) of one step, by Newton's method on the residual (analytic
@@ -328,17 +384,8 @@ class DiscreteSystem(Frozen):
         >>> mid.unknowns, bool(np.allclose(w[2:], (w[:2] + [0.1, 0.0]) / 2))
         ((x1_next, x2_next, x1_base, x2_base), True)
         """
-        return self._solve(*self._args(x, u, h, params), start)
-
-    def _solve(self, x, u, hv, pv, start=None, admissible=None) -> np.ndarray:
-        res, jac, guess = self._newton_funs
-        w = guess(x, u, (hv,), pv)[:, 0] if start is None else np.array(start, dtype=float)
-        with np.errstate(all="ignore"):
-            return newton(lambda w: res(w, x, u, (hv,), pv), lambda w: jac(w, x, u, (hv,), pv), w,
-                          tol=self.tol, maxiter=self.maxiter if admissible is None else 8 * self.maxiter,
-                          scale=1.0 + float(np.max(np.abs(x))), admissible=admissible,
-                          what=f"{self.name}: the step from x_k = {x.tolist()} with u_k = {u.tolist()}, "
-                               f"h = {hv}")
+        x, u = self._xu(x, u)
+        return self.numeric(params, self.step_size(h)).solve(x, u, start)
 
     def step(self, x, u, h=None, params=None) -> np.ndarray:
         """x_{k+1} from x_k and u_k (numeric).
@@ -387,17 +434,72 @@ class DiscreteSystem(Frozen):
         ...
         fldisc.errors.StepSizeError: Euler scheme of system: h is symbolic here; pass a numeric h
         """
-        return self._step(*self._args(x, u, h, params))
+        x, u = self._xu(x, u)
+        return self.numeric(params, self.step_size(h)).step(x, u)
+
+    def numeric(self, params=None, h=None) -> "SchemeNumeric":
+        """The scheme's numeric side bound to parameter values and a step: the step, Newton's
+        solve and (for the feedback-linearizable schemes) the discrete feedback as float
+        callables (see :class:`SchemeNumeric`).
+
+        Kept per (parameter values, step) (the last ``NUMERIC_CACHE_SIZE``); thread-safe.
+
+        Parameters
+        ----------
+        params : mapping, optional
+            Values of the system's parameters (required when it has any).
+        h : float, optional
+            The step (default: ``h_value``; None for a symbolic step leaves ``h`` None, and
+            only what needs no step can then be evaluated).
+
+        Returns
+        -------
+        SchemeNumeric
+            Of the scheme's own kind (:meth:`numeric_type`).
+
+        Raises
+        ------
+        ParameterError
+            When ``params`` is missing a value or holds a bad one.
+        StepSizeError
+            When h is not a positive finite number.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = ex.scheme("euler").numeric()
+        >>> num.h, num.values, num is ex.scheme("euler").numeric()
+        (0.01, ParameterValues(), True)
+        >>> num.step(ex.x0, np.zeros(2)).round(4).tolist()
+        [0.5024, 0.201, 0.1, 0.2, 0.0]
+        """
+        values = ParameterValues(self.params, self.system.param_values(params, self.name))
+        hv = self.h_value if h is None else step_value(h, self.name)
+        key = (values, hv)
+        with self._numeric_lock:
+            found = self._numeric_cache.get(key)
+            if found is None:
+                if len(self._numeric_cache) >= NUMERIC_CACHE_SIZE:
+                    self._numeric_cache.pop(next(iter(self._numeric_cache)))
+                found = self._numeric_cache[key] = self.numeric_type(self, values, hv)
+            return found
+
+    @property
+    def numeric_type(self) -> type:
+        """The :class:`SchemeNumeric` class of this kind of scheme."""
+        return SchemeNumeric
+
+    # Positional (h, parameter values) for simulation/loops.py, which has not moved to numeric().
+    def _bound(self, hv, pv) -> "SchemeNumeric":
+        found = self._numeric_cache.get((pv, hv))
+        return found if found is not None else self.numeric(dict(zip(self.params, pv)), hv)
 
     def _step(self, x, u, hv, pv) -> np.ndarray:
-        if self.is_explicit:
-            with np.errstate(all="ignore"):
-                out = self._F_fun(x, u, (hv,), pv)[:, 0]
-            if not np.all(np.isfinite(out)):
-                raise DomainError(f"{self.name}: the step from x_k = {x.tolist()} with u_k = "
-                                  f"{u.tolist()} is not finite (outside the domain of the scheme)")
-            return out
-        return self._solve(x, u, hv, pv)[: self.n]
+        return self._bound(hv, pv).step(x, u)
+
+    def _solve(self, x, u, hv, pv, start=None, admissible=None) -> np.ndarray:
+        return self._bound(hv, pv).solve(x, u, start, admissible)
 
     def to_control(self, params=None, name: str | None = None, h=None):
         """This scheme as a python-control ``NonlinearIOSystem`` with ``dt = h`` (see
@@ -439,3 +541,146 @@ class DiscreteSystem(Frozen):
     def __repr__(self) -> str:
         kind = "explicit" if self.is_explicit else "implicit"
         return f"DiscreteSystem({self.name!r}, {kind}, n={self.n}, m={self.m})"
+
+
+class SchemeNumeric(Frozen):
+    """A scheme bound to parameter values and a numeric step: its step and Newton's solve as
+    float callables.
+
+    Get it from :meth:`DiscreteSystem.numeric`. The methods take float arrays of the right
+    shape and do not check them (they are the inner loop of simulations); the scheme's public
+    :meth:`DiscreteSystem.step` checks its arguments and calls them. Immutable.
+
+    Parameters
+    ----------
+    scheme : DiscreteSystem
+    values : ParameterValues
+        The parameter values, checked.
+    h : float or None
+        The step, checked (None: a symbolic step without a value).
+
+    Attributes
+    ----------
+    scheme : DiscreteSystem
+    system : ControlAffineSystem
+    values : ParameterValues
+        The parameter values (a named tuple of floats in the order of ``system.params``).
+    h : float or None
+        The step.
+    n, m : int
+        Numbers of states and inputs.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> mid = ex.scheme("lifted midpoint").numeric()
+    >>> w = mid.solve(ex.x0, np.zeros(2))
+    >>> w.shape, bool(abs(mid.step(ex.x0, np.zeros(2)) - w[:5]).max() < 1e-14)
+    ((10,), True)
+    """
+
+    def __init__(self, scheme: DiscreteSystem, values, h):
+        self.scheme = scheme
+        self.system = scheme.system
+        self.values = values
+        self.h = h
+        self.n, self.m = scheme.n, scheme.m
+        self._hs = (h,)
+        self._freeze()
+
+    def _need_h(self) -> None:
+        if self.h is None:
+            raise StepSizeError(f"{self.scheme.name}: h is symbolic here; pass a numeric h")
+
+    def solve(self, x, u, start=None, admissible=None) -> np.ndarray:
+        """All unknowns (x_{k+1}, then the auxiliary ones) of one step, by Newton's method on the
+        residual (analytic Jacobian).
+
+        Parameters
+        ----------
+        x : numpy.ndarray, (n,)
+            x_k (floats; not checked).
+        u : numpy.ndarray, (m,)
+            u_k.
+        start : array-like, optional
+            Newton's start for all unknowns (default: the scheme's guess, the explicit-Euler
+            step).
+        admissible : callable, optional
+            w ↦ bool: the iteration is damped to stay where it holds (and may take eight times
+            more iterations).
+
+        Returns
+        -------
+        numpy.ndarray
+            The unknowns in the order of ``scheme.unknowns``.
+
+        Raises
+        ------
+        StepSizeError
+            When the step is symbolic and no h was given.
+        ConvergenceError, SingularPointError
+            When Newton's method fails.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ex.scheme("lifted backward").numeric().solve(ex.x0, np.zeros(2)).shape
+        (5,)
+        """
+        self._need_h()
+        d, hs, pv = self.scheme, self._hs, self.values
+        res, jac, guess = d._newton_funs
+        w = guess(x, u, hs, pv)[:, 0] if start is None else np.array(start, dtype=float)
+        with np.errstate(all="ignore"):
+            return newton(lambda w: res(w, x, u, hs, pv), lambda w: jac(w, x, u, hs, pv), w,
+                          tol=d.tol, maxiter=d.maxiter if admissible is None else 8 * d.maxiter,
+                          scale=1.0 + float(np.max(np.abs(x))), admissible=admissible,
+                          what=f"{d.name}: the step from x_k = {x.tolist()} with u_k = {u.tolist()}, "
+                               f"h = {self.h}")
+
+    def step(self, x, u) -> np.ndarray:
+        """x_{k+1} from x_k and u_k: F evaluated (explicit schemes) or the residual solved by
+        Newton's method from the scheme's guess (implicit ones).
+
+        Parameters
+        ----------
+        x : numpy.ndarray, (n,)
+            x_k (floats; not checked).
+        u : numpy.ndarray, (m,)
+            u_k.
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+
+        Raises
+        ------
+        StepSizeError
+            When the step is symbolic and no h was given.
+        DomainError
+            When an explicit step is not finite (outside the domain of the scheme).
+        ConvergenceError, SingularPointError
+            When Newton's method fails on an implicit step.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ex.scheme("euler").numeric(h=0.1).step(ex.x0, np.array([1.0, 0.0])).round(3).tolist()
+        [0.524, 0.21, 0.2, 0.2, 0.0]
+        """
+        d = self.scheme
+        if not d.is_explicit:
+            return self.solve(x, u)[: self.n]
+        self._need_h()
+        with np.errstate(all="ignore"):
+            out = d._F_fun(x, u, self._hs, self.values)[:, 0]
+        if not np.all(np.isfinite(out)):
+            raise DomainError(f"{d.name}: the step from x_k = {x.tolist()} with u_k = "
+                              f"{u.tolist()} is not finite (outside the domain of the scheme)")
+        return out
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.scheme.name!r}, {self.values!r}, h={self.h})"

@@ -26,7 +26,7 @@ from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteEr
 from ..systems import ControlAffineSystem
 from ..verdict import Verdict
 from ._linear_side import CompiledLinearForm, identity_check, require_lifting, top_drift
-from .discrete import DiscreteSystem, check_step, step_value
+from .discrete import DiscreteSystem, SchemeNumeric, check_step, step_value, suffixed
 
 #: The numeric certificate accepts a relative residual up to this.
 CERTIFICATE_TOL = 1e-12
@@ -114,9 +114,7 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
         psi = sp.Matrix(lin.decoupling_matrix) * sp.Matrix(system.u) + top_drift(lin)
         self._target = sp.ImmutableMatrix(Ad * sp.Matrix(lin.phi) + Bd * psi)
         taken = system.symbol_names | {hs.name}
-        from .discrete import _suffixed
-
-        xn = _suffixed(system.x, "_next", taken)
+        xn = suffixed(system.x, "_next", taken)
         residual = sp.Matrix(lin.phi).subs(dict(zip(system.x, xn)), simultaneous=True) - self._target
         super().__init__(system, hs, residual=residual, x_next=xn, h_value=hv, name=name)
 
@@ -191,10 +189,7 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
                                  f"({self.n},) and ({self.m},)")
         if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(v))):
             raise NonFiniteError(f"{self.name}: ξ = {xi.tolist()}, v = {v.tolist()} is not finite")
-        pv = self.system.param_values(params, self.name)
-        lin = self.linearization
-        lin._check_regular(xi, pv)
-        return lin._feedback_fun(xi, v, pv)[:, 0]
+        return self.numeric(params).feedback(xi, v)
 
     def certificate(self, at=None, samples: int = 5, h_value: float | None = None, seed: int = 0,
                     radius: float = 0.1, params=None, progress=None, timeout=None) -> Verdict:
@@ -241,16 +236,16 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
     def _certificate(self, at, samples, h_value, seed, radius, params, budget) -> Verdict:
         samples = as_count(samples, "samples", f"{self.name}: certificate")
         hv = (self.h_value or 1e-2) if h_value is None else step_value(h_value, f"{self.name}: certificate")
-        pv = self.system.param_values(params, f"{self.name}: certificate")
+        num = self.numeric(params, hv)
         if isinstance(radius, bool) or not (isinstance(radius, (int, float)) and 0 < radius < np.inf):
             raise InvalidInputError(f"{self.name}: certificate radius must be a positive number, got {radius!r}")
-        lin = self.linearization
+        lin, lnum = self.linearization, num.lin
         center = np.zeros(self.n) if at is None else np.asarray(at, dtype=float)
         if center.shape != (self.n,):
             raise DimensionError(f"{self.name}: certificate at has shape {center.shape}, expected ({self.n},)")
         if not np.all(np.isfinite(center)):
             raise NonFiniteError(f"{self.name}: certificate at = {center.tolist()} is not finite")
-        lin._check_regular(center, pv)
+        lnum.check_regular(center)
         budget.step("the symbolic identities")
         ok1, r1 = identity_check(lin)
         psi = sp.Matrix(lin.decoupling_matrix) * sp.Matrix(lin.feedback) + top_drift(lin)
@@ -266,12 +261,11 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
             xi = center + radius * rng.standard_normal(self.n)
             v = rng.standard_normal(self.m)
             try:
-                lin._check_regular(xi, pv)
-                mu = lin._feedback_fun(xi, v, pv)[:, 0]
-                xn = self._solve(xi, mu, hv, pv)[:self.n]
+                mu = num.feedback(xi, v)
+                xn = num.solve(xi, mu)[:self.n]
             except (SingularPointError, DomainError):
                 continue
-            z, zn = lin._phi(xi, pv), lin._phi(xn, pv)
+            z, zn = lnum.phi(xi), lnum.phi(xn)
             err = float(np.max(np.abs(zn - (Ad @ z + Bd @ v))) / (1 + np.max(np.abs(zn))))
             done += 1
             if err >= worst:
@@ -287,6 +281,11 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
                            steps=tuple(steps))
         return Verdict(False, f"{self.name}: z_(k+1) ≠ e^(Ah)z_k + Γ_h B v_k (max relative residual {worst:.1e})",
                        witness=worst_point, steps=tuple(steps))
+
+    @property
+    def numeric_type(self) -> type:
+        """:class:`ExactSchemeNumeric`: the step with the linearizing feedback."""
+        return ExactSchemeNumeric
 
     def __repr__(self) -> str:
         return f"ExactScheme({self.system.name!r}, n={self.n}, m={self.m})"
@@ -328,4 +327,66 @@ def lifted_exact(system: ControlAffineSystem, lin, h) -> ExactScheme:
     return ExactScheme(system, lin, hs, hv, f"lifted exact scheme of {system.name}")
 
 
-__all__ = ["ExactScheme", "exact_linear_form", "lifted_exact"]
+class ExactSchemeNumeric(SchemeNumeric):
+    """A lifted exact scheme bound to parameter values and a step: the step, and the feedback
+    μ_k = α̃(ξ_k) + β̃(ξ_k)v_k under which it is linear in z.
+
+    Get it from :meth:`ExactScheme.numeric <DiscreteSystem.numeric>`; the arguments are float
+    arrays of the right shape, not checked.
+
+    Parameters
+    ----------
+    scheme : ExactScheme
+    values : ParameterValues
+    h : float or None
+
+    Attributes
+    ----------
+    lin : LinearizationNumeric
+        The scheme's linearization bound to the same parameter values.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> num = fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01).numeric()
+    >>> num.feedback(ex.x0, np.zeros(2)).tolist()
+    [0.0, 0.0]
+    """
+
+    def __init__(self, scheme: ExactScheme, values, h):
+        self.lin = scheme.linearization.numeric(values.as_dict())
+        super().__init__(scheme, values, h)
+
+    def feedback(self, xi, v) -> np.ndarray:
+        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k at a regular ξ_k.
+
+        Parameters
+        ----------
+        xi : numpy.ndarray, (n,)
+            ξ_k.
+        v : numpy.ndarray, (m,)
+            v_k.
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k is not a regular point.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01).numeric()
+        >>> num.feedback(ex.x0, np.array([1.0, 0.0])).round(3).tolist()
+        [1.0, 0.0]
+        """
+        self.lin.check_regular(xi)
+        return self.lin.feedback(xi, v)
+
+
+__all__ = ["ExactScheme", "ExactSchemeNumeric", "exact_linear_form", "lifted_exact"]

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from ..maps import backward_euler_map, forward_euler_map, midpoint_map
 from ._linear_side import require_lifting
-from .base import euler_discretization, fl_discretization
+from .base import euler_discretization
 from .exact import lifted_exact
+from .fl import fl_discretization
 from .multistep import lifted_two_step
 
 #: The labels of :func:`scheme_family`, in its order.
@@ -43,13 +45,11 @@ def scheme_family(system, lin, h) -> dict:
     >>> list(fam) == list(fd.schemes.FAMILY), fam["lifted AB2"].n
     (True, 8)
     """
-    from .. import maps
-
     system, lin = require_lifting(system, lin, "scheme_family")
     out = {"Euler": euler_discretization(system, h)}
-    for name, R in (("forward", maps.forward_euler_map()), ("backward", maps.backward_euler_map()),
-                    ("midpoint", maps.midpoint_map())):
-        out[f"lifted {name}"] = fl_discretization(system, lin, R, h)
+    for name, R in (("forward", forward_euler_map()), ("backward", backward_euler_map()),
+                    ("midpoint", midpoint_map())):
+        out[f"lifted {name}"] = fl_discretization(lin, R, h)
     for method in ("AB2", "BDF2"):
         out[f"lifted {method}"] = lifted_two_step(system, lin, method, h)
     out["lifted exact"] = lifted_exact(system, lin, h)

@@ -20,10 +20,13 @@ from ..errors import ConvergenceError, DimensionError, DomainError, InvalidInput
 from ..linearization.formulas import (FLOAT_CAVEAT, FLOAT_DIGITS, bound_text, check_at_points,
                                       field_identity_degree, grid_size, is_rational_data, numeric_matrix,
                                       schwartz_zippel)
+from ..linearization import Linearization
+from ..maps import AffineMap, DiscretizationMap, lift_map, require_discretization_map
 from ..numeric import compile_matrix
 from ..verdict import Verdict
-from .base import _subs, linear_form, linear_form_numeric
-from .discrete import DiscreteSystem, step_value
+from ._linear_side import subs_vector
+from .base import induced_parts, linear_form, linear_form_numeric, require_map
+from .discrete import DiscreteSystem, SchemeNumeric, check_step, step_value
 
 #: The numeric certificate accepts a relative residual up to this.
 CERTIFICATE_TOL = 1e-12
@@ -74,7 +77,7 @@ class FLScheme(DiscreteSystem):
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
-    >>> mid = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+    >>> mid = fd.fl_discretization(ex.linearization, fd.midpoint_map(), 0.01)
     >>> mid.theta, mid.is_explicit, len(mid.unknowns)
     (1/2, False, 10)
     >>> mid.linear_form[1][:3, 0].T
@@ -121,14 +124,14 @@ class FLScheme(DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> fwd = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
         >>> Ah, Bh = fwd.linear_matrices()
         >>> Ah[:3, :3].tolist(), Bh[2].tolist()
         ([[1.0, 0.01, 0.0], [0.0, 1.0, 0.01], [0.0, 0.0, 1.0]], [0.01, 0.0])
         """
         lin = self.linearization
         return linear_form_numeric(float(self.theta), np.array(lin.A, float), np.array(lin.B, float),
-                                   self._h(h))
+                                   self.step_size(h))
 
     # --- the discrete feedback ----------------------------------------------------------------
     @cached_property
@@ -139,11 +142,6 @@ class FLScheme(DiscreteSystem):
         zeta = M * (sp.Matrix(lin.z) + self.theta * hs * sp.Matrix(lin.B) * sp.Matrix(lin.v))
         return compile_matrix(zeta.applyfunc(sp.expand), lin.z, lin.v, (hs,))
 
-    @cached_property
-    def _law(self):
-        lin = self.linearization
-        return compile_matrix(lin.feedback, self.x, lin.v, self.params)
-
     def _xv(self, xi, v):
         xi, v = np.asarray(xi, dtype=float), np.asarray(v, dtype=float)
         if xi.shape != (self.n,) or v.shape != (self.m,):
@@ -152,6 +150,11 @@ class FLScheme(DiscreteSystem):
         if not (np.all(np.isfinite(xi)) and np.all(np.isfinite(v))):
             raise NonFiniteError(f"{self.name}: ξ = {xi.tolist()}, v = {v.tolist()} is not finite")
         return xi, v
+
+    @property
+    def numeric_type(self) -> type:
+        """:class:`FLSchemeNumeric`: the step with the discrete feedback."""
+        return FLSchemeNumeric
 
     def base_point(self, xi, v, h=None, params=None) -> np.ndarray:
         """y_k = Φ⁻¹((I − θhA)⁻¹(Φ(ξ_k) + θhBv_k)), the point where the scheme evaluates F + Gμ
@@ -188,19 +191,12 @@ class FLScheme(DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> mid = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+        >>> mid = fd.fl_discretization(ex.linearization, fd.midpoint_map(), 0.01)
         >>> mid.base_point(ex.x0, [0.1, -0.2]).round(4).tolist()
         [0.5012, 0.2005, 0.1007, 0.2, -0.0009]
         """
         xi, v = self._xv(xi, v)
-        return self._base_point(xi, v, self._h(h), self.system.param_values(params, self.name))
-
-    def _base_point(self, xi, v, hv, pv) -> np.ndarray:
-        if self.theta == 0:
-            return xi
-        lin = self.linearization
-        zeta = self._base_z(lin._phi(xi, pv), v, (hv,))[:, 0]
-        return lin._inverse(zeta, xi, pv)
+        return self.numeric(params, self.step_size(h)).base_point(xi, v)
 
     def feedback(self, xi, v, h=None, params=None) -> np.ndarray:
         """μ_k = α(y_k) + β(y_k)v_k: the input that makes z_{k+1} = A_h z_k + B_h v_k exactly.
@@ -238,7 +234,7 @@ class FLScheme(DiscreteSystem):
         >>> import numpy as np, fldisc as fd
         >>> ex = fd.examples.paper_example()
         >>> lin = ex.linearization
-        >>> mid = fd.fl_discretization(ex.extended, lin, fd.midpoint_map(), 0.01)
+        >>> mid = fd.fl_discretization(lin, fd.midpoint_map(), 0.01)
         >>> v = np.array([0.1, -0.2])
         >>> xi1 = mid.step(ex.x0, mid.feedback(ex.x0, v))
         >>> Ah, Bh = mid.linear_matrices()
@@ -246,12 +242,7 @@ class FLScheme(DiscreteSystem):
         True
         """
         xi, v = self._xv(xi, v)
-        return self._feedback(xi, v, self._h(h), self.system.param_values(params, self.name))
-
-    def _feedback(self, xi, v, hv, pv) -> np.ndarray:
-        y = self._base_point(xi, v, hv, pv)
-        self.linearization._check_regular(y, pv)
-        return self._law(y, v, pv)[:, 0]
+        return self.numeric(params, self.step_size(h)).feedback(xi, v)
 
     def paper_feedback(self, xi, v, params=None) -> np.ndarray:
         """μ_k = α(ξ_k) + β(ξ_k)v_k, the feedback as the paper states it for every map.
@@ -282,8 +273,8 @@ class FLScheme(DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
-        >>> mid = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+        >>> fwd = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> mid = fd.fl_discretization(ex.linearization, fd.midpoint_map(), 0.01)
         >>> v = [0.1, -0.2]
         >>> bool((fwd.paper_feedback(ex.x0, v) == fwd.feedback(ex.x0, v)).all())
         True
@@ -291,9 +282,7 @@ class FLScheme(DiscreteSystem):
         False
         """
         xi, v = self._xv(xi, v)
-        pv = self.system.param_values(params, self.name)
-        self.linearization._check_regular(xi, pv)
-        return self._law(xi, v, pv)[:, 0]
+        return self.numeric(params).paper_feedback(xi, v)
 
     def explicit_form(self, at) -> sp.ImmutableMatrix | None:
         """For the forward map, ξ_{k+1} = Φ⁻¹(Φ(ξ_k) + h DΦ(ξ_k)(F + Gμ_k)) in closed form, on the
@@ -320,7 +309,7 @@ class FLScheme(DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> fwd = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
         >>> fwd.explicit_form(ex.x0)[1]
         h*(w*x4 + x3) + x2
         """
@@ -329,7 +318,7 @@ class FLScheme(DiscreteSystem):
         inv = self.linearization.inverse_expr(at)
         if inv is None:
             return None
-        return sp.ImmutableMatrix(_subs(inv, self.linearization.z, self._target))
+        return sp.ImmutableMatrix(subs_vector(inv, self.linearization.z, self._target))
 
     @property
     def chart_form(self):
@@ -339,7 +328,7 @@ class FLScheme(DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> fwd = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
+        >>> fwd = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
         >>> Q, psi = fwd.chart_form
         >>> psi == ex.linearization.phi, Q[1]
         (True, h*(w*x4 + x3) + x2)
@@ -439,7 +428,7 @@ class FLScheme(DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> s = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
+        >>> s = fd.fl_discretization(ex.linearization, fd.midpoint_map(), 0.01)
         >>> v = s.certificate(at=ex.x0)
         >>> bool(v), "Schwartz–Zippel" in v.reason
         (True, True)
@@ -454,12 +443,12 @@ class FLScheme(DiscreteSystem):
         if method not in ("numeric", "symbolic"):
             raise InvalidInputError(f"{owner}: method must be 'numeric' or 'symbolic', got {method!r}")
         hv = (self.h_value or 1e-2) if h_value is None else step_value(h_value, owner)
-        pv = self.system.param_values(params, owner)
+        num = self.numeric(params, hv)
         if isinstance(radius, bool) or not (isinstance(radius, (int, float)) and 0 < radius < np.inf):
             raise InvalidInputError(f"{self.name}: certificate radius must be a positive number, got {radius!r}")
         total = samples + (0 if feedback is not None else points + 2 if method == "numeric" else 3)
         with Budget(owner, progress, timeout, total=total) as budget:
-            center = self._certificate_center(at, pv, seed)
+            center = self._certificate_center(at, num.lin, seed)
             which, law = self._certificate_law(feedback)
             ident = None
             if feedback is None:
@@ -469,7 +458,7 @@ class FLScheme(DiscreteSystem):
                     return Verdict(False, f"{self.name}: with {which}, {ident.reason}",
                                    witness=ident.witness, steps=ident.steps)
             num_ok, worst, worst_point, skipped = self._numeric_certificate(
-                center, law, samples, hv, pv, seed, radius, budget)
+                center, law, samples, num, seed, radius, budget)
         steps = (ident.steps if ident else ()) + (("numeric: max relative |Φ(ξ⁺) − (A_h z + B_h v)|",
                                                     worst),)
         if num_ok:
@@ -559,44 +548,43 @@ class FLScheme(DiscreteSystem):
                              f"ζ + c_i h(Aζ + Bv) ({tail}; eliminating ζ gives A_h, B_h symbolically)",
                        steps=steps)
 
-    def _regular(self, x, pv) -> bool:
+    @staticmethod
+    def _regular(lin, x) -> bool:
         try:
-            self.linearization._check_regular(x, pv)
+            lin.check_regular(x)
             return True
         except (SingularPointError, DomainError):
             return False
 
-    def _certificate_center(self, at, pv, seed) -> np.ndarray:
+    def _certificate_center(self, at, lin, seed) -> np.ndarray:
         if at is not None:
             center = np.asarray(at, dtype=float)
             if center.shape != (self.n,):
                 raise DimensionError(f"{self.name}: certificate at has shape {center.shape}, expected ({self.n},)")
             if not np.all(np.isfinite(center)):
                 raise NonFiniteError(f"{self.name}: certificate at = {center.tolist()} is not finite")
-            self.linearization._check_regular(center, pv)
+            lin.check_regular(center)
             return center
         rng = np.random.default_rng(seed + 1)
         for c in [np.zeros(self.n)] + [rng.uniform(0.2, 1.0, self.n) * rng.choice([-1, 1], self.n)
                                       for _ in range(50)]:
-            if self._regular(c, pv):
+            if self._regular(lin, c):
                 return c
         raise SingularPointError(f"{self.name}: no regular point found for the certificate; pass at=")
 
     def _certificate_law(self, feedback):
-        """(label, law (ξ, v, h, pv) ↦ μ) for the feedback a certificate is asked to check."""
+        """(label, law (num, ξ, v) ↦ μ) for the feedback a certificate is asked to check."""
         if feedback is None:
-            return "μ = α(y_k) + β(y_k)v_k", lambda xi, v, h, pv: self._feedback(xi, v, h, pv)
+            return "μ = α(y_k) + β(y_k)v_k", lambda num, xi, v: num.feedback(xi, v)
         if isinstance(feedback, str) and feedback == "paper":
-            def paper(xi, v, h, pv):
-                return self._law(xi, v, pv)[:, 0]
-            return "the paper's μ = α(ξ_k) + β(ξ_k)v_k", paper
+            return "the paper's μ = α(ξ_k) + β(ξ_k)v_k", lambda num, xi, v: num.paper_feedback(xi, v)
         if callable(feedback):
-            return "the given feedback", lambda xi, v, h, pv: np.asarray(feedback(xi, v), dtype=float)
+            return "the given feedback", lambda num, xi, v: np.asarray(feedback(xi, v), dtype=float)
         raise InvalidInputError(f"{self.name}: feedback must be None, 'paper' or a callable (ξ, v) → μ, "
                                 f"got {feedback!r}")
 
-    def _numeric_certificate(self, center, law, samples, hv, pv, seed, radius, budget):
-        lin = self.linearization
+    def _numeric_certificate(self, center, law, samples, num, seed, radius, budget):
+        lin, hv = num.lin, num.h
         rng = np.random.default_rng(seed)
         Ah, Bh = self.linear_matrices(hv)
         worst, worst_point, done, skipped = 0.0, None, 0, 0
@@ -605,25 +593,25 @@ class FLScheme(DiscreteSystem):
                 break
             xi = center + radius * rng.standard_normal(self.n)
             v = rng.standard_normal(self.m)
-            if not self._regular(xi, pv):
+            if not self._regular(lin, xi):
                 continue
             try:
                 with np.errstate(all="ignore"):
-                    mu = law(xi, v, hv, pv)
+                    mu = law(num, xi, v)
             except (SingularPointError, DomainError, ConvergenceError):
                 continue
             budget.step(f"one step at sample {done + 1} of {samples}")
             try:
                 with np.errstate(all="ignore"):  # a diverging Newton is caught just below
-                    xn = self._step(xi, mu, hv, pv)
-                    zn = lin._phi(xn, pv)
+                    xn = num.step(xi, mu)
+                    zn = lin.phi(xn)
             except (SingularPointError, DomainError, ConvergenceError):
                 skipped += 1  # the step has no solution Newton finds: no evidence either way
                 continue
             if not np.all(np.isfinite(zn)):
                 skipped += 1
                 continue
-            z = lin._phi(xi, pv)
+            z = lin.phi(xi)
             err = float(np.max(np.abs(zn - (Ah @ z + Bh @ v))) / (1 + np.max(np.abs(zn))))
             done += 1
             if err >= worst:
@@ -634,3 +622,239 @@ class FLScheme(DiscreteSystem):
                                      f"steps failed); pass a smaller radius, h_value or another at=")
         return worst <= CERTIFICATE_TOL, worst, worst_point, skipped
 
+
+
+def fl_discretization(lin, R: DiscretizationMap, h, progress=None, timeout=None) -> FLScheme:
+    """The scheme of the main theorem: the scheme induced on ``lin.system`` by the lift
+    (Φ⁻¹ × Φ⁻¹)∘R∘TΦ of the θ-family map R on the linear coordinates of ``lin`` (an
+    :class:`~fldisc.schemes.FLScheme`).
+
+    For the forward map it is ξ_{k+1} = Φ⁻¹(Φ(ξ_k) + h DΦ(ξ_k)(F(ξ_k) + G(ξ_k)μ_k))
+    (paper: ``ex1_disc_nonlin``), solved numerically for ξ_{k+1} by Newton on Φ.
+
+    Parameters
+    ----------
+    lin : Linearization
+        A linearization of the (extended) system dξ/dt = F + Gμ (gives the system, Φ, α, β, A,
+        B).
+    R : AffineMap
+        The θ-family map on the linear side (forward, backward, midpoint, ``theta_map``).
+    h : sympy Symbol or float
+        A positive symbol (kept) or a positive number.
+    progress : None, True, callable or Budget, optional
+        Progress reports (see :class:`fldisc.budget.Budget`); a callable may raise to stop.
+    timeout : float, optional
+        Seconds allowed; TimeLimitError names the step reached.
+
+    Returns
+    -------
+    FLScheme
+        In z = Φ(ξ) and with its discrete feedback, z_{k+1} = A_h z_k + B_h v_k (see
+        :meth:`FLScheme.certificate`).
+
+    Raises
+    ------
+    InvalidInputError
+        When ``lin`` is not a Linearization, or R is not an :class:`~fldisc.maps.AffineMap`.
+    NotADiscretizationMapError
+        When R violates an axiom.
+    StepSizeError, SymbolClashError
+        When h is not a valid step, or its symbol is one of the system's (or v, z).
+    TimeLimitError
+        When ``timeout`` runs out.
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> scheme = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
+    >>> bool(scheme.certificate(at=ex.x0))
+    True
+    """
+    if not isinstance(lin, Linearization):
+        raise InvalidInputError(f"fl_discretization: expected a Linearization as the first argument, got "
+                                f"{type(lin).__name__}")
+    require_map(R, "fl_discretization")
+    system = lin.system
+    if not isinstance(R, AffineMap):
+        raise InvalidInputError(
+            f"fl_discretization: the main theorem needs a map on the linear side whose induced "
+            f"scheme of dz/dt = Az + Bv is linear; fldisc builds it for the θ-family "
+            f"(forward, backward, midpoint, theta_map), not for {R!r}")
+    with Budget(f"fl_discretization ({system.name})", progress, timeout, total=3) as budget:
+        budget.step(f"checking the {R.name}")
+        require_discretization_map(R, system.n)
+        hs, hv = check_step(h, "fl_discretization", system.symbol_names | {s.name for s in lin.v + lin.z})
+        lifted = lift_map(R, lin)
+        budget.step("the scheme the lifted map induces")
+        parts = induced_parts(system, lifted, hs)
+        budget.step("the scheme's linear form")
+        name = f"FL scheme of {system.name} ({R.name} lifted through Φ)"
+        return FLScheme(system, lin, R, lifted, hs, hv, parts, name)
+
+
+class FLSchemeNumeric(SchemeNumeric):
+    """An FL scheme bound to parameter values and a step: the step, and the discrete feedback
+    μ_k = α(y_k) + β(y_k)v_k with its base point y_k.
+
+    Get it from :meth:`FLScheme.numeric <DiscreteSystem.numeric>`. As for
+    :class:`SchemeNumeric`, the arguments are float arrays of the right shape, not checked.
+
+    Parameters
+    ----------
+    scheme : FLScheme
+    values : ParameterValues
+    h : float or None
+
+    Attributes
+    ----------
+    lin : LinearizationNumeric
+        The scheme's linearization bound to the same parameter values.
+    theta : float
+        θ of the inner map.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> num = ex.scheme("lifted midpoint").numeric()
+    >>> v = np.array([0.1, -0.2])
+    >>> z1 = num.lin.phi(num.step(ex.x0, num.feedback(ex.x0, v)))
+    >>> Ah, Bh = ex.scheme("lifted midpoint").linear_matrices()
+    >>> bool(np.allclose(z1, Ah @ num.lin.phi(ex.x0) + Bh @ v, rtol=0, atol=1e-12))
+    True
+    """
+
+    def __init__(self, scheme: FLScheme, values, h):
+        self.lin = scheme.linearization.numeric(values.as_dict())
+        self.theta = float(scheme.theta)
+        super().__init__(scheme, values, h)
+
+    def base_z(self, z, v) -> np.ndarray:
+        """ζ = (I − θhA)⁻¹(z + θhBv): Φ of the base point.
+
+        Parameters
+        ----------
+        z : numpy.ndarray, (n,)
+            z_k = Φ(ξ_k).
+        v : numpy.ndarray, (m,)
+            v_k.
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+
+        Raises
+        ------
+        StepSizeError
+            When the step is symbolic and no h was given.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> num = fd.examples.paper_example().scheme("lifted forward").numeric()
+        >>> num.base_z(np.ones(5), np.ones(2)).tolist()        # θ = 0: ζ = z
+        [1.0, 1.0, 1.0, 1.0, 1.0]
+        """
+        self._need_h()
+        return self.scheme._base_z(z, v, self._hs)[:, 0]
+
+    def base_point(self, xi, v) -> np.ndarray:
+        """y_k = Φ⁻¹(ζ(Φ(ξ_k), v_k)) by Newton's method from ξ_k (ξ_k itself for θ = 0).
+
+        Parameters
+        ----------
+        xi : numpy.ndarray, (n,)
+            ξ_k.
+        v : numpy.ndarray, (m,)
+            v_k.
+
+        Returns
+        -------
+        numpy.ndarray, (n,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k is not regular, or DΦ is singular along Newton's method.
+        ConvergenceError
+            When Newton's method does not converge.
+        StepSizeError
+            When the step is symbolic and no h was given.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = ex.scheme("lifted midpoint").numeric()
+        >>> num.base_point(ex.x0, np.array([0.1, -0.2])).round(4).tolist()
+        [0.5012, 0.2005, 0.1007, 0.2, -0.0009]
+        """
+        if self.theta == 0:
+            return xi
+        return self.lin.inverse(self.base_z(self.lin.phi(xi), v), xi)
+
+    def feedback(self, xi, v) -> np.ndarray:
+        """μ_k = α(y_k) + β(y_k)v_k, the input that makes z_{k+1} = A_h z_k + B_h v_k.
+
+        Parameters
+        ----------
+        xi : numpy.ndarray, (n,)
+            ξ_k.
+        v : numpy.ndarray, (m,)
+            v_k.
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k or y_k is not a regular point.
+        ConvergenceError
+            When Newton's method for the base point does not converge.
+        StepSizeError
+            When the step is symbolic and no h was given.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = ex.scheme("lifted forward").numeric()
+        >>> v = np.array([0.1, -0.2])
+        >>> bool(np.allclose(num.feedback(ex.x0, v), num.paper_feedback(ex.x0, v)))
+        True
+        """
+        y = self.base_point(xi, v)
+        self.lin.check_regular(y, "the base point y_k")
+        return self.lin.feedback(y, v)
+
+    def paper_feedback(self, xi, v) -> np.ndarray:
+        """μ_k = α(ξ_k) + β(ξ_k)v_k, the feedback as the paper states it (exact for θ = 0 only).
+
+        Parameters
+        ----------
+        xi : numpy.ndarray, (n,)
+            ξ_k.
+        v : numpy.ndarray, (m,)
+            v_k.
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k is not a regular point.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> ex.scheme("lifted midpoint").numeric().paper_feedback(ex.x0, np.zeros(2)).tolist()
+        [0.0, 0.0]
+        """
+        self.lin.check_regular(xi)
+        return self.lin.feedback(xi, v)

@@ -38,7 +38,7 @@ import sympy as sp
 from ..errors import (DimensionError, InvalidInputError, NonFiniteError, SingularPointError)
 from ..systems import ControlAffineSystem
 from ._linear_side import ChainInput, CompiledLinearForm, require_lifting, subs_vector, velocity
-from .discrete import DiscreteSystem, _suffixed, check_step
+from .discrete import DiscreteSystem, SchemeNumeric, check_step, suffixed
 from .multistep_checks import TwoStepChecks
 
 #: The two-step methods by name: (α₀, α₁, α₂), (β₀, β₁, β₂) for the points (k−1, k, k+1).
@@ -109,12 +109,12 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         self.alpha, self.beta = (a0, a1, a2), (b0, b1, b2)
         n = base.n
         taken = base.symbol_names | {hs.name} | {s.name for s in lin.v + lin.z}
-        prev = _suffixed(base.x, "_prev", taken)
+        prev = suffixed(base.x, "_prev", taken)
         carrier = _carrier(base, prev)
         xi = sp.Matrix(base.x)
         V = velocity(lin)
         phi = sp.Matrix(lin.phi)
-        x_next = _suffixed(carrier.x, "_next", carrier.symbol_names | taken)
+        x_next = suffixed(carrier.x, "_next", carrier.symbol_names | taken)
         c_next = sp.Matrix(x_next[n:])
         at_prev = lambda e: subs_vector(e, base.x, prev)  # noqa: E731
         at_next = lambda e: subs_vector(e, base.x, c_next)  # noqa: E731
@@ -239,33 +239,13 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         v = np.asarray(v, dtype=float)
         if v.shape != (self.m,) or not np.all(np.isfinite(v)):
             raise DimensionError(f"{self.name}: feedback: v must be {self.m} finite numbers, got {v.tolist()}")
-        hv = self._h(h) if self.is_implicit or h is not None else None
-        pv = self.system.param_values(params, self.name)
-        return self._feedback(prev, cur, v, hv, pv)
+        hv = self.step_size(h) if self.is_implicit or h is not None else None
+        return self.numeric(params, hv).feedback(np.concatenate([prev, cur]), v)
 
     @property
     def is_implicit(self) -> bool:
         """Whether the method samples the field at ξ_{k+1} (β₂ ≠ 0, e.g. BDF2)."""
         return self.beta[2] != 0
-
-    def _feedback(self, prev, cur, v, hv, pv) -> np.ndarray:
-        lin, ch, n = self.lift, self._chain, self.n_base
-        b0, b1, b2 = (float(b) for b in self.beta)
-        points = [(b0, prev), (b1, cur)]
-        if b2 != 0:
-            A, B = self.linear_matrices(hv)
-            Z = np.concatenate([lin._phi(prev, pv), lin._phi(cur, pv)])
-            nxt = lin._inverse((A @ Z + B @ v)[n:], cur, pv)
-            points.append((b2, nxt))
-        for _, p in points:
-            lin._check_regular(p, pv)
-        M = sum(b * ch.gamma(p, pv) for b, p in points if b != 0)
-        rhs = float(self.sigma) * v - sum(b * ch.drift(p, pv)[:, 0] for b, p in points if b != 0)
-        try:
-            return np.linalg.solve(M, rhs)
-        except np.linalg.LinAlgError:
-            raise SingularPointError(f"{self.name}: Σβ_jΓ(ξ_j) is singular at ξ_(k−1) = {prev.tolist()}, "
-                                     f"ξ_k = {cur.tolist()}: the augmented state is too far from the diagonal")
 
     def paper_feedback(self, X, v, params=None) -> np.ndarray:
         """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, the continuous-time law at the current state (not exact for a
@@ -290,9 +270,7 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         (2,)
         """
         _, cur = self._split(X, "paper_feedback")
-        pv = self.system.param_values(params, self.name)
-        self.lift._check_regular(cur, pv)
-        return self.lift._feedback_fun(cur, np.asarray(v, float), pv)[:, 0]
+        return self.numeric(params).paper_feedback(cur, np.asarray(v, float))
 
     def start(self, xi0, mu0, h=None, params=None) -> np.ndarray:
         """The augmented initial state (ξ_{−1}, ξ_0).
@@ -328,19 +306,15 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         >>> X0.shape, bool(np.allclose(X0[5:], ex.x0))
         ((10,), True)
         """
-        lin, n = self.lift, self.n_base
+        n = self.n_base
         xi0, mu0 = np.asarray(xi0, float), np.asarray(mu0, float)
         if xi0.shape != (n,) or mu0.shape != (self.m,):
             raise DimensionError(f"{self.name}: start: ξ_0 of shape {xi0.shape} and μ_0 of shape {mu0.shape}, "
                                  f"expected ({n},) and ({self.m},)")
         if not (np.all(np.isfinite(xi0)) and np.all(np.isfinite(mu0))):
             raise NonFiniteError(f"{self.name}: start: ξ_0 = {xi0.tolist()}, μ_0 = {mu0.tolist()} is not finite")
-        hv = self._h(h)
-        pv = self.system.param_values(params, self.name)
-        lin._check_regular(xi0, pv)
-        z0 = lin._phi(xi0, pv)
-        back = z0 - hv * (np.array(lin.A, float) @ z0 + np.array(lin.B, float) @ self._chain.psi(xi0, mu0, pv))
-        return np.concatenate([lin._inverse(back, xi0, pv), xi0])
+        num = self.numeric(params, self.step_size(h))
+        return num.start(xi0, mu0)
 
     def on_current(self, controller):
         """The controller ξ ↦ μ applied to the current state of the augmented state.
@@ -402,13 +376,12 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         from ..simulation.gains import gain_array
 
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
-        pv = self.system.param_values(params, self.name)
-        hv = self._h(h) if self.is_implicit or h is not None else None
-        n, lin = self.n_base, self.lift
+        hv = self.step_size(h) if self.is_implicit or h is not None else None
+        num, n = self.numeric(params, hv), self.n_base
 
         def law(X):
             X = np.asarray(X, float)
-            return self._feedback(X[:n], X[n:], K @ lin._phi(X[n:], pv), hv, pv)
+            return num.feedback(X, K @ num.lift.phi(X[n:]))
         return law
 
     def current(self, x) -> np.ndarray:
@@ -434,8 +407,160 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         x = getattr(x, "x", x)
         return np.asarray(x)[..., self.n_base:]
 
+    @property
+    def numeric_type(self) -> type:
+        """:class:`TwoStepNumeric`: the step with the two-step feedback."""
+        return TwoStepNumeric
+
     def __repr__(self) -> str:
         return f"TwoStepScheme({self.method}, {self.base.name!r}, n={self.n_base}, m={self.m})"
+
+
+class TwoStepNumeric(SchemeNumeric):
+    """A lifted two-step scheme bound to parameter values and a step: the step of the augmented
+    state X_k = (ξ_{k−1}, ξ_k), its start and the two-step feedback.
+
+    Get it from :meth:`TwoStepScheme.numeric <DiscreteSystem.numeric>`; the arguments are float
+    arrays of the right shape, not checked.
+
+    Parameters
+    ----------
+    scheme : TwoStepScheme
+    values : ParameterValues
+    h : float or None
+        The step (None: a symbolic step; the explicit methods' feedback needs none).
+
+    Attributes
+    ----------
+    lift : LinearizationNumeric
+        The linearization of the base system bound to the same parameter values.
+
+    Examples
+    --------
+    >>> import numpy as np, fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> num = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01).numeric()
+    >>> X0 = num.start(ex.x0, np.zeros(2))
+    >>> num.step(X0, num.feedback(X0, np.zeros(2))).shape
+    (10,)
+    """
+
+    def __init__(self, scheme: TwoStepScheme, values, h):
+        self.lift = scheme.lift.numeric(values.as_dict())
+        super().__init__(scheme, values, h)
+
+    def start(self, xi0, mu0) -> np.ndarray:
+        """(ξ_{−1}, ξ_0) with Φ(ξ_{−1}) = Φ(ξ_0) − hV(ξ_0, μ_0) (Newton on Φ from ξ_0).
+
+        Parameters
+        ----------
+        xi0 : numpy.ndarray, (n,)
+        mu0 : numpy.ndarray, (m,)
+
+        Returns
+        -------
+        numpy.ndarray, (2n,)
+
+        Raises
+        ------
+        StepSizeError
+            When the step is symbolic and no h was given.
+        SingularPointError, DomainError, ConvergenceError
+            When ξ_0 is not regular or Newton's method fails.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01).numeric()
+        >>> bool(np.allclose(num.start(ex.x0, np.zeros(2))[5:], ex.x0))
+        True
+        """
+        self._need_h()
+        lin, lift = self.scheme.lift, self.lift
+        lift.check_regular(xi0)
+        z0 = lift.phi(xi0)
+        psi = self.scheme._chain.psi(xi0, mu0, self.values)
+        back = z0 - self.h * (np.array(lin.A, float) @ z0 + np.array(lin.B, float) @ psi)
+        return np.concatenate([lift.inverse(back, xi0), xi0])
+
+    def feedback(self, X, v) -> np.ndarray:
+        """μ_k with Σβ_j v̄(ξ_j, μ_k) = σv_k: Z_{k+1} = 𝔄Z_k + 𝔅v_k exactly.
+
+        Parameters
+        ----------
+        X : numpy.ndarray, (2n,)
+            The augmented state (ξ_{k−1}, ξ_k).
+        v : numpy.ndarray, (m,)
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When a point is not regular, or Σβ_jΓ(ξ_j) is singular.
+        StepSizeError
+            For an implicit method without a numeric step.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01).numeric()
+        >>> X, v = np.r_[ex.x0, ex.x0], np.array([0.5, -1.0])
+        >>> bool(np.allclose(num.feedback(X, v), num.paper_feedback(ex.x0, v)))
+        True
+        """
+        d, lift, n = self.scheme, self.lift, self.scheme.n_base
+        prev, cur = X[:n], X[n:]
+        b0, b1, b2 = (float(b) for b in d.beta)
+        points = [(b0, prev), (b1, cur)]
+        if b2 != 0:
+            self._need_h()
+            A, B = d.linear_matrices(self.h)
+            Z = np.concatenate([lift.phi(prev), lift.phi(cur)])
+            points.append((b2, lift.inverse((A @ Z + B @ v)[n:], cur)))
+        for _, p in points:
+            lift.check_regular(p)
+        ch, pv = d._chain, self.values
+        M = sum(b * ch.gamma(p, pv) for b, p in points if b != 0)
+        rhs = float(d.sigma) * v - sum(b * ch.drift(p, pv)[:, 0] for b, p in points if b != 0)
+        try:
+            return np.linalg.solve(M, rhs)
+        except np.linalg.LinAlgError:
+            raise SingularPointError(f"{d.name}: Σβ_jΓ(ξ_j) is singular at ξ_(k−1) = {prev.tolist()}, "
+                                     f"ξ_k = {cur.tolist()}: the augmented state is too far from the diagonal")
+
+    def paper_feedback(self, cur, v) -> np.ndarray:
+        """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k at the current state ξ_k (not exact for a two-step scheme).
+
+        Parameters
+        ----------
+        cur : numpy.ndarray, (n,)
+            ξ_k.
+        v : numpy.ndarray, (m,)
+
+        Returns
+        -------
+        numpy.ndarray, (m,)
+
+        Raises
+        ------
+        SingularPointError, DomainError
+            When ξ_k is not regular.
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> num = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01).numeric()
+        >>> num.paper_feedback(ex.x0, np.zeros(2)).tolist()
+        [0.0, 0.0]
+        """
+        self.lift.check_regular(cur)
+        return self.lift.feedback(cur, v)
 
 
 def lifted_two_step(system: ControlAffineSystem, lin, method: str, h) -> TwoStepScheme:

@@ -136,10 +136,10 @@ class TwoStepChecks:
     def _certificate(self, at, feedback, samples, h_value, seed, radius, params, budget) -> Verdict:
         samples = as_count(samples, "samples", f"{self.name}: certificate")
         hv = (self.h_value or 1e-2) if h_value is None else step_value(h_value, f"{self.name}: certificate")
-        pv = self.system.param_values(params, f"{self.name}: certificate")
+        num = self.numeric(params, hv)
         if isinstance(radius, bool) or not (isinstance(radius, (int, float)) and 0 < radius < np.inf):
             raise InvalidInputError(f"{self.name}: certificate radius must be a positive number, got {radius!r}")
-        lin, n = self.lift, self.n_base
+        lin, n = num.lift, self.n_base
         if at is None:
             center = np.zeros(n)
         else:
@@ -148,11 +148,11 @@ class TwoStepChecks:
                 raise DimensionError(f"{self.name}: certificate at has shape {center.shape}, expected ({n},)")
             if not np.all(np.isfinite(center)):
                 raise NonFiniteError(f"{self.name}: certificate at = {center.tolist()} is not finite")
-        lin._check_regular(center, pv)
+        lin.check_regular(center)
         if feedback is None:
-            which, law = "the two-step feedback", lambda p, c, v: self._feedback(p, c, v, hv, pv)
+            which, law = "the two-step feedback", lambda p, c, v: num.feedback(np.concatenate([p, c]), v)
         elif isinstance(feedback, str) and feedback == "paper":
-            which, law = "the paper's μ = α̃(ξ_k) + β̃(ξ_k)v_k", lambda p, c, v: lin._feedback_fun(c, v, pv)[:, 0]
+            which, law = "the paper's μ = α̃(ξ_k) + β̃(ξ_k)v_k", lambda p, c, v: lin.feedback(c, v)
         elif callable(feedback):
             which, law = "the given feedback", lambda p, c, v: np.asarray(feedback(np.concatenate([p, c]), v), float)
         else:
@@ -175,14 +175,14 @@ class TwoStepChecks:
             prev = cur + 0.1 * radius * rng.standard_normal(n)
             v = rng.standard_normal(self.m)
             try:
-                lin._check_regular(cur, pv)
-                lin._check_regular(prev, pv)
+                lin.check_regular(cur)
+                lin.check_regular(prev)
                 mu = law(prev, cur, v)
-                nxt = self._solve(np.concatenate([prev, cur]), mu, hv, pv)[:2 * n]
+                nxt = num.solve(np.concatenate([prev, cur]), mu)[:2 * n]
             except (SingularPointError, DomainError):
                 continue
-            Z = np.concatenate([lin._phi(prev, pv), lin._phi(cur, pv)])
-            Zn = np.concatenate([lin._phi(nxt[:n], pv), lin._phi(nxt[n:], pv)])
+            Z = np.concatenate([lin.phi(prev), lin.phi(cur)])
+            Zn = np.concatenate([lin.phi(nxt[:n]), lin.phi(nxt[n:])])
             err = float(np.max(np.abs(Zn - (A @ Z + B @ v))) / (1 + np.max(np.abs(Zn))))
             done += 1
             if err >= worst:

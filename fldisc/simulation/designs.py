@@ -272,7 +272,7 @@ def design_law(scheme, design: str, h=None, *, gain=None, Q=None, R=None):
         K = gain_array(gain, lin.system.m, lin.system.n, "design_law")
         return LinearLaw(K, lin).continuous()
     scheme = _scheme(scheme, "design_law")
-    hv = scheme._h(h)
+    hv = scheme.step_size(h)
     return LinearLaw(discrete_gain(scheme, design, hv, gain=gain, Q=Q, R=R), scheme.linearization)
 
 

@@ -521,7 +521,7 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
-    >>> scheme = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), ex.h)
+    >>> scheme = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), ex.h)
     >>> traj = fd.simulate(scheme, ex.x0, ex.controller, T=ex.T)
     >>> traj.x.shape, bool(abs(traj.x[-1]).max() < 1e-2)
     ((1001, 5), True)

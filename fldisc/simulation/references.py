@@ -501,10 +501,10 @@ def _fail(sys, kind, k, t, state, why):
 
 def _continuous(sys, law: RefLaw, signs, x0, t, rtol, atol, pv):
     if law.fn is None and law.tracking is None:
-        rhs, kv = law.lin._closed_rhs, law.kv
+        rhs, kv = law.lin.numeric(dict(zip(sys.params, pv))).closed_rhs, law.kv
 
         def fun(_, y):
-            return rhs(y.tolist(), kv, pv)
+            return rhs(y.tolist(), kv)
     else:
         open_rhs = sys._rhs_scalar
 

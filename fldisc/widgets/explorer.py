@@ -224,11 +224,11 @@ class Explorer:
         if sol is None:
             from scipy.integrate import solve_ivp
 
-            rhs = self.example.linearization._closed_rhs
-            kv, pv = tuple(K.ravel().tolist()), self.pv
+            rhs = self.example.linearization.numeric(self.params).closed_rhs
+            kv = tuple(K.ravel().tolist())
 
             def f(_, y):
-                return rhs(y.tolist(), kv, pv)
+                return rhs(y.tolist(), kv)
 
             try:
                 with np.errstate(all="ignore"):

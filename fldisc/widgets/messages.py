@@ -87,7 +87,8 @@ def singular_message(example, x0, pv) -> str:
     where = ""
     if lin.singular_set:
         with np.errstate(all="ignore"):
-            vals = lin._factors_batch(np.asarray(x0, float)[None, :], pv)[0][:len(lin.singular_set)]
+            num = lin.numeric(dict(zip(example.extended.params, pv)))
+            vals = num.factors(np.asarray(x0, float)[None, :])[0]
         j = int(np.nanargmin(np.abs(vals))) if np.any(np.isfinite(vals)) else 0
         where = f" (There {pretty_expr(lin.singular_set[j])} = {vals[j]:.2g}.)"
         sset = f"the singular set {singular_set_text(lin)}"

@@ -11,11 +11,11 @@ from .messages import positivity_violations
 
 
 def _factor(example, j: int, pv):
-    lin = example.linearization
+    num = example.linearization.numeric(dict(zip(example.extended.params, pv)))
 
     def f(x):
         with np.errstate(all="ignore"):
-            return float(lin._factors_batch(np.asarray(x, float)[None, :], pv)[0][j])
+            return float(num.factors(np.asarray(x, float)[None, :])[0][j])
     return f
 
 
