@@ -8,14 +8,17 @@ feedback linearization definition and Example 1).
   u = α(x) + β(x)v, α = −Γ⁻¹ (L_f^{r_j} y_j)_j, β = Γ⁻¹, with Γ = [L_{g_k} L_f^{r_j−1} y_j] the
   decoupling matrix, so that DΦ(f + g(α + βv)) = AΦ + Bv with (A, B) in Brunovsky form.
 
-The numeric side of a :class:`Linearization` (Φ, its inverse by Newton's method, the regularity
-check) takes the system's parameter values as ``params={symbol or name: value}``.
+The numeric side of a :class:`Linearization` (Φ, its inverse by Newton's method, the feedback,
+the singular set, the regularity check) is :meth:`Linearization.numeric`, a
+:class:`LinearizationNumeric` bound to the system's parameter values
+``params={symbol or name: value}``.
 """
 
 from .law import FeedbackLaw
+from .numeric_side import LinearizationNumeric
 from .outputs import linearize_by_outputs, relative_degree
 from .static import brunovsky, require_system, static_fl_test
 from .transform import Linearization
 
-__all__ = ["FeedbackLaw", "Linearization", "brunovsky", "linearize_by_outputs", "relative_degree",
+__all__ = ["FeedbackLaw", "Linearization", "LinearizationNumeric", "brunovsky", "linearize_by_outputs", "relative_degree",
            "require_system", "static_fl_test"]

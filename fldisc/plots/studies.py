@@ -129,7 +129,7 @@ def _singular_lines(ax, lin, b, params):
     P = np.tile(np.asarray(b.center, float), (X.size, 1))
     P[:, b.axes[0]], P[:, b.axes[1]] = X.ravel(), Y.ravel()
     with np.errstate(all="ignore"):
-        S = lin._factors_batch(P, lin.system.param_values(params))[:, :len(lin.singular_set)]
+        S = lin.numeric(params).factors(P)
     for k in range(S.shape[1]):
         F = S[:, k].reshape(X.shape)
         if np.nanmin(F) < 0 < np.nanmax(F):

@@ -18,7 +18,9 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
+from .._sym import residual_is_zero
 from ..errors import InvalidInputError
+from ..linearization import Linearization
 from ..numeric import compile_matrix
 from ..systems import ControlAffineSystem
 
@@ -40,8 +42,6 @@ class CompiledLinearForm:
 
 def require_lifting(system, lin, owner: str):
     """(system, lin) checked: a ControlAffineSystem and a Linearization of it."""
-    from ..linearization import Linearization
-
     if not isinstance(system, ControlAffineSystem):
         raise InvalidInputError(f"{owner}: expected a ControlAffineSystem, got {type(system).__name__}")
     if not isinstance(lin, Linearization):
@@ -65,8 +65,6 @@ def top_drift(lin) -> sp.Matrix:
 
 def identity_check(lin):
     """(holds, residual) of V(ξ, μ) − (AΦ + B(Γμ + b)) ≡ 0, symbolically, for a free μ."""
-    from .._sym import residual_is_zero
-
     mu = sp.Matrix(lin.system.u)
     rhs = sp.Matrix(lin.A) * sp.Matrix(lin.phi) + sp.Matrix(lin.B) * (sp.Matrix(lin.decoupling_matrix) * mu
                                                                       + top_drift(lin))

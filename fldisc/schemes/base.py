@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 import sympy as sp
+from scipy.signal import cont2discrete
 
 from .._sym import residual_is_zero
 from ..errors import InvalidInputError, UndecidedError
 from ..linearization.formulas import check_at_points, exact_value
-from ..maps import DiscretizationMap, require_discretization_map
+from ..maps import AffineMap, DiscretizationMap, require_discretization_map
 from ..systems import ControlAffineSystem
 from ._linear_side import subs_vector
 from .discrete import DiscreteSystem, check_step, suffixed
@@ -282,8 +283,6 @@ def linear_form(R, A, B, h=None) -> tuple[sp.ImmutableMatrix, sp.ImmutableMatrix
     >>> fd.linear_form(fd.midpoint_map(), A, B)[1].tolist()
     [[h**2/2], [h]]
     """
-    from ..maps import AffineMap
-
     if not isinstance(R, AffineMap):
         raise InvalidInputError(f"linear_form: needs a θ-family map (AffineMap), got {R!r}")
     A, B = sp.Matrix(A), sp.Matrix(B)
@@ -322,8 +321,6 @@ def linear_form_numeric(theta: float, A, B, h: float) -> tuple[np.ndarray, np.nd
     >>> Ah.round(6).tolist(), Bh.round(6).tolist()
     ([[1.0, 0.1], [0.0, 1.0]], [[0.005], [0.1]])
     """
-    from scipy.signal import cont2discrete
-
     A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
     n, m = B.shape
     Ad, Bd, *_ = cont2discrete((A, B, np.zeros((1, n)), np.zeros((1, m))), float(h), method="gbt",

@@ -501,43 +501,6 @@ class DiscreteSystem(Frozen):
     def _solve(self, x, u, hv, pv, start=None, admissible=None) -> np.ndarray:
         return self._bound(hv, pv).solve(x, u, start, admissible)
 
-    def to_control(self, params=None, name: str | None = None, h=None):
-        """This scheme as a python-control ``NonlinearIOSystem`` with ``dt = h`` (see
-        :func:`fldisc.interop.discrete_to_control`; an implicit scheme's update solves its step by
-        Newton's method).
-
-        Parameters
-        ----------
-        params : mapping, optional
-            Values of the system's parameters (required when it has any).
-        name : str, optional
-            The name of the I/O system.
-        h : float, optional
-            The sampling period (default: the scheme's numeric step; required for a symbolic one).
-
-        Returns
-        -------
-        control.NonlinearIOSystem
-            Discrete time, ``dt = h``; states x, inputs u, outputs the states.
-
-        Raises
-        ------
-        MissingDependencyError
-            When python-control (in the ``test`` and ``bench`` extras) is not installed; it is
-            an ImportError.
-
-        Examples
-        --------
-        >>> import fldisc as fd
-        >>> ex = fd.examples.paper_example()
-        >>> io = ex.scheme("euler").to_control()
-        >>> io.dt, io.ninputs, io.nstates
-        (0.01, 2, 5)
-        """
-        from ..interop import discrete_to_control
-
-        return discrete_to_control(self, params, name, h)
-
     def __repr__(self) -> str:
         kind = "explicit" if self.is_explicit else "implicit"
         return f"DiscreteSystem({self.name!r}, {kind}, n={self.n}, m={self.m})"

@@ -10,6 +10,7 @@ import sympy as sp
 from .._sym import as_count, residual_is_zero
 from ..budget import Budget
 from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteError, SingularPointError
+from ..flows import exact_step
 from ..verdict import Verdict
 from ._linear_side import identity_check
 from .discrete import step_value
@@ -23,7 +24,7 @@ class TwoStepChecks:
 
     def local_error(self, xi0, mu, hs, params=None, mu_rate=None) -> np.ndarray:
         """‖ξ_1 − ξ(h)‖∞ for each h in ``hs``: one step with μ from exact states (ξ(−h), ξ_0),
-        against the flow from ξ_0 with μ held over [0, h] (:func:`fldisc.simulation.exact_step`).
+        against the flow from ξ_0 with μ held over [0, h] (:func:`fldisc.flows.exact_step`).
 
         ξ(−h) is the exact state one step back: by default with μ held on [−h, 0] too (ξ(−h) by
         integrating backwards); with ``mu_rate`` = μ̇ the input of the previous step is
@@ -62,8 +63,6 @@ class TwoStepChecks:
         >>> round(fd.simulation.observed_order(ab2.local_error(ex.x0, [1.0, -0.5], hs), hs))
         3
         """
-        from ..simulation.references import exact_step
-
         xi0, mu = np.asarray(xi0, float), np.asarray(mu, float)
         if xi0.shape != (self.n_base,) or mu.shape != (self.m,):
             raise DimensionError(f"{self.name}: local_error: ξ_0 of shape {xi0.shape} and μ of shape {mu.shape}, "

@@ -334,10 +334,10 @@ def _same_component_as(lin, params, X0, center) -> np.ndarray:
     rows without a linearization)."""
     if lin is None or not lin.singular_set:
         return np.ones(len(X0), bool)
-    pv = lin.system.param_values(params, "basin")
+    num = lin.numeric(params)
     with np.errstate(all="ignore"):
-        S = lin._factors_batch(X0, pv)[:, :len(lin.singular_set)]
-        s0 = lin._factors_batch(center[None], pv)[0, :len(lin.singular_set)]
+        S = num.factors(X0)
+        s0 = num.factors(center[None])[0]
     scale = 1.0 + np.max(np.abs(X0), axis=1)
     return np.all(S * np.sign(s0)[None] > 1e-10 * scale[:, None], axis=1)
 

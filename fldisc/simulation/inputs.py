@@ -10,6 +10,7 @@ import numpy as np
 from .._singular import SINGULAR_TOL
 from ..errors import (DimensionError, DomainError, HorizonError, InvalidInputError, NonFiniteError, SingularPointError,
                       StepSizeError)
+from ..flows import check_domain
 from ..schemes import step_value
 
 
@@ -77,34 +78,20 @@ def check_initial(system, lin, X0: np.ndarray, pv, owner) -> np.ndarray:
     check_domain(system, X0, pv, owner)
     if lin is None:
         return np.ones((len(X0), 0))
-    nf = len(lin.singular_set)
+    num = lin.numeric(dict(zip(lin.system.params, pv)))
     with np.errstate(all="ignore"):
-        Z = lin._phi_batch(X0, pv)
-        S = lin._factors_batch(X0, pv)[:, :nf] if nf else np.ones((len(X0), 0))
+        Z = num.phi_batch(X0)
+        S = num.factors(X0)
     scale = 1.0 + np.max(np.abs(X0), axis=1)
     bad = ~np.all(np.isfinite(Z), axis=1) | np.any(~(np.abs(S) > SINGULAR_TOL * scale[:, None]), axis=1)
     rows = np.flatnonzero(bad) if bad.any() else [0]
     for r in rows[:1]:
         try:
-            lin._check_regular(X0[r], pv)
+            num.check_regular(X0[r])
         except (SingularPointError, DomainError) as exc:
             where = "" if len(X0) == 1 else f" (batch row {r})"
             raise type(exc)(f"{owner}: the initial condition{where}: {exc}") from None
     return np.sign(S)
-
-
-def check_domain(system, X0: np.ndarray, pv, owner) -> None:
-    """DomainError when a row of X0 lies outside the declared domain of ``system``."""
-    if not system.domain:
-        return
-    margins = system.domain_margins(X0, pv)
-    ok = np.array([[c.holds(v) for c, v in zip(system.domain, row)] for row in margins])
-    bad = np.flatnonzero(~ok.all(axis=1))
-    if bad.size:
-        r = int(bad[0])
-        where = "" if len(X0) == 1 else f" (batch row {r})"
-        raise DomainError(f"{owner}: the initial condition{where} x0 = {X0[r].tolist()} is outside the "
-                          f"declared domain of {system.name}: {system.domain_message(X0[r], pv)}")
 
 
 def stride_of(keep, K: int) -> int:

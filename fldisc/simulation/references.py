@@ -22,21 +22,17 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from ..errors import ConvergenceError, DimensionError, DomainError, InvalidInputError, NonFiniteError
+from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteError
+from ..flows import (REF_ATOL, REF_RTOL, Paced, Stalled, boundary_text, check_domain, domain_events,
+                     exact_step, flow, stall_text)
 from ..linearization import FeedbackLaw, Linearization
 from ..schemes import DiscreteSystem
 from ..systems import ControlAffineSystem, ExtendedSystem
+from .inputs import check_initial, initial
 from .laws import LinearLaw, TrackingLaw
-from .inputs import check_domain, check_initial, initial
 from .loops import DIVERGENCE_FACTOR
 from .trajectory import Trajectory, divergence_failure, domain_failure, singular_text
 
-#: Tolerances of every reference solution (DOP853).
-REF_RTOL, REF_ATOL = 1e-13, 1e-15
-#: A solve stops as stalled when, at the pace of its last ``STALL_WINDOW`` right-hand-side
-#: evaluations, reaching the end would take more than ``STALL_EVALS`` more (a loop creeping
-#: towards the edge of its domain, where solve_ivp's steps shrink without end).
-STALL_WINDOW, STALL_EVALS = 2000, 2_000_000
 LOOPS = ("continuous", "sampled", "digital", "replay")
 
 
@@ -109,11 +105,12 @@ class RefLaw:
         if self.fn is not None:
             return np.asarray(self.fn(xi), dtype=float).reshape(-1)
         xi = np.asarray(xi, float)
-        if self.tracking is None:
-            return self.lin._gain_law(xi, self.kv, pv)[:, 0]
         lin, tr = self.lin, self.tracking
-        v = tr.feedforward_values(lin, [t])[0] + self.K @ (lin._phi(xi, pv) - tr.z_reference(lin, [t])[0])
-        return lin._feedback_fun(xi, v, pv)[:, 0]
+        num = lin.numeric(dict(zip(lin.system.params, pv)))
+        if tr is None:
+            return num.gain_law(xi, self.kv)
+        v = tr.feedforward_values(lin, [t])[0] + self.K @ (num.phi(xi) - tr.z_reference(lin, [t])[0])
+        return num.feedback(xi, v)
 
 
 def ref_law(system, controller) -> RefLaw:
@@ -175,202 +172,13 @@ def ref_law(system, controller) -> RefLaw:
     return RefLaw(lin, K, pv=pv)
 
 
-def exact_step(system: ControlAffineSystem, x0, u, h: float, params=None) -> np.ndarray:
-    """x(h) for dx/dt = f(x) + g(x)u with u held constant and x(0) = x0 (DOP853, tight tolerances).
-
-    Parameters
-    ----------
-    system : ControlAffineSystem
-    x0 : array-like, (n,)
-    u : array-like, (m,)
-        The input, held on [0, h].
-    h : float
-        The time to flow.
-    params : mapping, optional
-        Values of the system's parameters (required when it has any).
-
-    Returns
-    -------
-    numpy.ndarray, (n,)
-        Computed with rtol ``REF_RTOL`` and atol ``REF_ATOL``.
-
-    Raises
-    ------
-    ConvergenceError
-        When ``solve_ivp`` fails.
-    ParameterError
-        When ``params`` is missing a value or holds a bad one.
-
-    Examples
-    --------
-    A double integrator under u = 1 for one second:
-
-    >>> import sympy as sp, fldisc as fd
-    >>> p, v, u = sp.symbols("p v u", real=True)
-    >>> double = fd.ControlAffineSystem([p, v], [v, 0], [[0], [1]], [u])
-    >>> fd.simulation.exact_step(double, [0.0, 0.0], [1.0], 1.0).round(12).tolist()
-    [0.5, 1.0]
-    """
-    pv = system.param_values(params, "exact_step")
-    x0 = np.asarray(x0, float)
-    check_domain(system, x0[None, :], pv, "exact_step")
-    end, hit = _flow(system, x0, tuple(map(float, u)), 0.0, float(h), pv, REF_RTOL, REF_ATOL)
-    if hit is not None:
-        raise DomainError(f"exact_step: the flow of {system.name} from {x0.tolist()} {hit[2]} at t = {hit[0]:.6g}")
-    return end
-
-
-def domain_events(system, pv) -> list:
-    """Terminal ``solve_ivp`` events, one per condition of the declared domain of ``system``:
-    each vanishes where the trajectory reaches the condition's boundary.
-
-    Parameters
-    ----------
-    system : ControlAffineSystem
-    pv : sequence of float
-        The parameters' values in the order of ``system.params``.
-
-    Returns
-    -------
-    list of callable
-        ``event(t, y)``, terminal, direction −1 (leaving the domain).
-
-    Examples
-    --------
-    >>> import sympy as sp, fldisc as fd
-    >>> from fldisc.simulation.references import domain_events
-    >>> x, u = sp.Symbol("x", positive=True), sp.Symbol("u", real=True)
-    >>> drain = fd.ControlAffineSystem([x], [-1], [[1]], [u])
-    >>> [ev(0.0, [0.25]) for ev in domain_events(drain, ())]
-    [0.25]
-    """
-    events = []
-    for j, c in enumerate(system.domain):
-        def ev(_, y, j=j):
-            return float(system.domain_margins(y, pv)[0, j])
-        ev.terminal, ev.direction = True, -1
-        events.append(ev)
-    return events
-
-
-class Stalled(RuntimeError):
-    """Raised inside solve_ivp by :class:`Paced`; carries the time ``t`` and the state ``y``
-    reached (the callers turn it into a LeftDomainError).
-
-    Examples
-    --------
-    >>> from fldisc.simulation.references import Stalled
-    >>> Stalled(0.5, [1e-9]).t
-    0.5
-    """
-
-    def __init__(self, t, y):
-        super().__init__(t, y)
-        self.t, self.y = float(t), np.array(y, dtype=float)
-
-
-class Paced:
-    """A right-hand side that raises :class:`Stalled` when solve_ivp's pace would need more
-    than ``STALL_EVALS`` further evaluations to reach ``t_end``: every solve ends in bounded
-    time.
-
-    Parameters
-    ----------
-    fun : callable
-        (t, y) ↦ dy/dt.
-    t_end : float
-        The end of the integration.
-
-    Attributes
-    ----------
-    fun, t_end
-        As given.
-    calls : int
-        Evaluations so far.
-    last : float or None
-        The time at the start of the current window.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from scipy.integrate import solve_ivp
-    >>> from fldisc.simulation.references import Paced, Stalled
-    >>> try:   # dy/dt = -1/y from y = 1 reaches y = 0 at t = 1/2 and creeps there
-    ...     solve_ivp(Paced(lambda t, y: -1 / y, 1.0), (0, 1), [1.0], rtol=1e-13, atol=1e-15)
-    ... except Stalled as exc:
-    ...     print(round(exc.t, 6))
-    0.5
-    """
-
-    def __init__(self, fun, t_end: float):
-        self.fun, self.t_end, self.calls, self.last = fun, float(t_end), 0, None
-
-    def __call__(self, t, y):
-        """dy/dt at (t, y), after the pace check.
-
-        Parameters
-        ----------
-        t : float
-        y : numpy.ndarray
-
-        Returns
-        -------
-        What ``fun`` returns.
-
-        Raises
-        ------
-        RuntimeError
-            A :class:`Stalled`, when the pace of the last window would need more than
-            ``STALL_EVALS`` evaluations.
-
-        Examples
-        --------
-        >>> from fldisc.simulation.references import Paced
-        >>> Paced(lambda t, y: -y, 1.0)(0.0, 2.0)
-        -2.0
-        """
-        self.calls += 1
-        if self.calls % STALL_WINDOW == 0:
-            if self.last is not None:
-                dt = abs(t - self.last)
-                if dt == 0 or abs(self.t_end - t) / dt * STALL_WINDOW > STALL_EVALS:
-                    raise Stalled(t, y)
-            self.last = t
-        return self.fun(t, y)
-
-
 def _stall_text(system, lin, pv, y, signs) -> str:
     """What a stalled loop was approaching: the smallest margins of the domain and the factors."""
-    parts = [f"{sp.sstr(c.expr)} = {v:.3g}" for c, v in zip(system.domain, system.domain_margins(y, pv)[0])]
+    factors = ()
     if lin is not None and signs is not None and signs.shape[1]:
-        parts += [f"{sp.sstr(f)} = {v:.3g}" for f, v in zip(lin.singular_set, lin._factors_batch(y[None, :], pv)[0])]
-    where = f" (there {', '.join(parts)})" if parts else ""
-    return (f"solve_ivp's steps shrink without end at t = {{t:.6g}}: the loop creeps towards the edge of "
-            f"its domain or the singular set{where}")
-
-
-def _boundary(system, j) -> str:
-    c = system.domain[j]
-    return f"reaches the boundary {sp.sstr(c.expr)} = 0 of its declared domain {c.text} ({c.reason})"
-
-
-def _flow(system, x0, u, t0, t1, pv, rtol, atol):
-    """(x(t1), None), or (x where the flow leaves the declared domain, (t, state, text))."""
-    rhs = system._rhs_scalar
-    events = domain_events(system, pv)
-    try:
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(Paced(lambda _, y: rhs(y.tolist(), u, pv), t1), (t0, t1), x0, method="DOP853",
-                            rtol=rtol, atol=atol, events=events or None)
-    except Stalled as exc:
-        return exc.y, (exc.t, exc.y, _stall_text(system, None, pv, exc.y, None).format(t=exc.t))
-    for j, (tt, yy) in enumerate(zip(sol.t_events or [], sol.y_events or [])):
-        if len(tt):
-            return yy[0], (float(tt[0]), yy[0], _boundary(system, j))
-    if not sol.success:
-        raise ConvergenceError(f"{system.name}: the exact flow from {list(x0)} with u = {list(u)} failed: "
-                               f"{sol.message}")
-    return sol.y[:, -1], None
+        facs = lin.numeric(dict(zip(lin.system.params, pv))).factors(y[None, :])[0]
+        factors = tuple(zip(lin.singular_set, facs))
+    return stall_text(system, pv, y, factors)
 
 
 def reference_trajectory(sys, controller, x0, t, loop: str = "continuous", *, controls=None,
@@ -514,10 +322,10 @@ def _continuous(sys, law: RefLaw, signs, x0, t, rtol, atol, pv):
     bound = DIVERGENCE_FACTOR * max(1.0, float(np.max(np.abs(x0))))
     lin = law.lin
     if lin is not None and signs is not None and signs.shape[1]:
-        ffun = lin._factors_batch
+        factors = lin.numeric(dict(zip(lin.system.params, pv))).factors
         for j in range(signs.shape[1]):
             def ev(_, y, j=j):
-                return float(ffun(y[None, :], pv)[0, j] * signs[0, j])
+                return float(factors(y[None, :])[0, j] * signs[0, j])
             ev.terminal = True
             events.append(ev)
 
@@ -543,7 +351,7 @@ def _continuous(sys, law: RefLaw, signs, x0, t, rtol, atol, pv):
                 te, ye = tt[0], yy[0]
                 kind = "diverged" if j == len(events) - 1 else "domain"
                 if first_domain <= j < len(events) - 1:
-                    why = f"the continuous loop {_boundary(sys, j - first_domain)}"
+                    why = f"the continuous loop {boundary_text(sys, j - first_domain)}"
                 break
         k = int(np.searchsorted(t, te))
         _fail(sys, kind, k, te, ye, f"{why} ({sol.message})")
@@ -571,6 +379,7 @@ def _piecewise(sys, law, signs, x0, t, loop, controls, rtol, atol, pv):
     x[0] = x0
     bound = DIVERGENCE_FACTOR * max(1.0, float(np.max(np.abs(x0))))
     check = loop != "replay" and law.lin is not None and signs is not None and signs.shape[1]
+    factors = law.lin.numeric(dict(zip(law.lin.system.params, pv))).factors if check else None
     digital = _digital_parts(sys) if loop == "digital" else None
     for k in range(K):
         xi = x[k]
@@ -583,12 +392,12 @@ def _piecewise(sys, law, signs, x0, t, loop, controls, rtol, atol, pv):
                 _fail(sys, "domain", k, t[k], xi, f"the sampled law is not finite there (μ = {mu.tolist()})")
         u[k] = mu
         if digital is None:
-            x[k + 1], hit = _flow(sys, xi, tuple(map(float, mu)), t[k], t[k + 1], pv, rtol, atol)
+            x[k + 1], hit = flow(sys, xi, tuple(map(float, mu)), t[k], t[k + 1], pv, rtol, atol)
         else:
             plant, u_fun, w_rate = digital
             nx = plant.n
             uk = tuple(map(float, u_fun(xi, mu, pv)[:, 0]))
-            x[k + 1, :nx], hit = _flow(plant, xi[:nx], uk, t[k], t[k + 1], plant.param_values(
+            x[k + 1, :nx], hit = flow(plant, xi[:nx], uk, t[k], t[k + 1], plant.param_values(
                 dict(zip(sys.params, pv)), "reference_trajectory"), rtol, atol)
         if hit is not None:
             te, ye, text = hit
@@ -600,7 +409,7 @@ def _piecewise(sys, law, signs, x0, t, loop, controls, rtol, atol, pv):
         if not np.all(np.isfinite(x[k + 1])) or np.max(np.abs(x[k + 1])) > bound:
             _fail(sys, "diverged", k + 1, t[k + 1], x[k + 1], "")
         if check:
-            S = law.lin._factors_batch(x[k + 1][None, :], pv)[0, :signs.shape[1]]
+            S = factors(x[k + 1][None, :])[0, :signs.shape[1]]
             if not np.all(S * signs[0] > 0):
                 _fail(sys, "domain", k + 1, t[k + 1], x[k + 1],
                       f"the {loop} loop reached the singular set {singular_text(law.lin)}")

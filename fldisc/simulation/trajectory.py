@@ -215,13 +215,13 @@ class Trajectory:
         """
         if not isinstance(lin, Linearization):
             raise InvalidInputError(f"Trajectory.z: expected a Linearization, got {type(lin).__name__}")
-        pv = lin.system.param_values(params, "Trajectory.z") if params is not None or not self.pv else self.pv
+        values = params if params is not None or not self.pv else dict(zip(lin.system.params, self.pv))
         if self.x.shape[-1] != lin.system.n:
             raise InvalidInputError(f"Trajectory.z: states of length {self.x.shape[-1]}, but Φ of "
                                     f"{lin.system.name} takes {lin.system.n}")
         flat = self.x.reshape(-1, self.x.shape[-1])
         with np.errstate(all="ignore"):
-            return lin._phi_batch(flat, pv).reshape(self.x.shape)
+            return lin.numeric(values).phi_batch(flat).reshape(self.x.shape)
 
     def __repr__(self) -> str:
         shape = "×".join(map(str, self.x.shape))
