@@ -88,8 +88,8 @@ def test_tracking_on_the_plant(ex, schemes):
 def test_python_and_c_agree_and_a_batch_equals_its_rows(ex, schemes):
     for s, law in ((schemes["forward"], ex.controller), (schemes["midpoint"], LinearLaw(ex.controller.gain))):
         c = digital_loop(s, ex.x0, law, 0.05, 3.0)
-        p = digital_loop(s, ex.x0, law, 0.05, 3.0, method="python")
-        assert p.method == "digital, python" and np.abs(c.x - p.x).max() < 1e-12
+        p = digital_loop(s, ex.x0, law, 0.05, 3.0, method="step")
+        assert p.method == "digital, step" and np.abs(c.x - p.x).max() < 1e-12
     rng = np.random.default_rng(1)
     X0 = ex.x0 + 0.2 * rng.standard_normal((1100, 5))    # split over the cores (≥ 2·512 rows)
     batch = digital_loop(schemes["forward"], X0, ex.controller, 0.1, 2.0, keep="final", on_failure="return")
@@ -105,7 +105,7 @@ def test_python_and_c_agree_and_a_batch_equals_its_rows(ex, schemes):
 def test_a_callable_controller_runs_in_python(ex, schemes):
     run = digital_loop(schemes["euler"], ex.x0, ex.controller, 0.05, 2.0)
     called = digital_loop(schemes["euler"], ex.x0, lambda xi: ex.controller(xi), 0.05, 2.0)
-    assert called.method == "digital, python" and np.abs(run.x - called.x).max() < 1e-12
+    assert called.method == "digital, step" and np.abs(run.x - called.x).max() < 1e-12
     with pytest.raises(InvalidInputError, match="compiled"):
         digital_loop(schemes["euler"], ex.x0, lambda xi: ex.controller(xi), 0.05, 2.0, method="compiled")
 
@@ -337,7 +337,7 @@ def test_outcomes_and_basins(ex, schemes):
     assert horizon_for(0.03, 1.0) == pytest.approx(1.02) and horizon_for(0.05, 1.0) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("method", ["compiled", "python"])
+@pytest.mark.parametrize("method", ["compiled", "step"])
 def test_the_digital_loop_stops_where_the_plant_leaves_its_domain(method):
     p, u = sp.Symbol("p", positive=True), sp.Symbol("u", real=True)
     drain = fd.ControlAffineSystem([p], [-1], [[1]], [u], name="drain")

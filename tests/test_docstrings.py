@@ -247,5 +247,5 @@ def test_the_surface_is_covered():
     names = {q for q, _, _ in TARGETS}
     assert {"fldisc.simulate", "fldisc.ControlAffineSystem.param_values", "fldisc.FLScheme.certificate",
             "fldisc.examples.Example.scheme", "fldisc.simulation.TrackingLaw.offsets",
-            "fldisc.simulation.kernel.Kernel.closed_loop"} <= names
+            "fldisc.simulation.kernel.LoopLibrary.run"} <= names
     assert len(TARGETS) > 150

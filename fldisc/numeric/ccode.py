@@ -1,13 +1,19 @@
 """Generated C for the hot loops: sympy expressions → C functions (with common-subexpression
-elimination), a sparse solver with a static pivot order, and the context that turns a failure
-to generate into :class:`~fldisc.errors.CompilationError`. The libraries are built and cached by
+elimination), a sparse solver with a static pivot order, the context that turns a failure
+to generate into :class:`~fldisc.errors.CompilationError`, and :func:`cached_source`, which
+keeps generated source on disk under a hash of its sympy inputs (so a warm cache skips
+common-subexpression elimination and printing). The libraries are built and cached by
 :mod:`fldisc.numeric.toolchain` (its names are available here too).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import hashlib
+import os
+import tempfile
+from collections.abc import Callable, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
@@ -37,6 +43,105 @@ class _Printer(C99CodePrinter):
 
 
 _PRINTER = _Printer()
+
+#: The version of the C generators: bumped whenever the text they print for the same inputs
+#: changes (it is part of every key of :func:`cached_source`).
+GENERATOR_VERSION = 1
+
+
+def source_key(tag: str, inputs) -> str:
+    """The hash that names generated source: the tag, the generator's version, sympy's version
+    and the ``srepr`` of every input.
+
+    Parameters
+    ----------
+    tag : str
+        What is generated (the file's prefix).
+    inputs : iterable
+        The sympy objects (or plain values) the generated text is a function of.
+
+    Returns
+    -------
+    str
+        24 hexadecimal digits of a SHA-256.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import ccode
+    >>> x = sp.Symbol("x")
+    >>> ccode.source_key("f", [x**2]) == ccode.source_key("f", [x**2])
+    True
+    >>> ccode.source_key("f", [x**2]) == ccode.source_key("f", [x**3])
+    False
+    """
+    parts = [tag, str(GENERATOR_VERSION), sp.__version__, *(sp.srepr(i) for i in inputs)]
+    return hashlib.sha256("\x00".join(parts).encode()).hexdigest()[:24]
+
+
+def cached_source(tag: str, inputs, generate: Callable[[], str]) -> str:
+    """``generate()``, kept in the cache folder of the libraries under :func:`source_key` of
+    ``inputs``: read back on a later call (in any process) instead of generated again.
+
+    The file is written atomically; one that cannot be read or written is regenerated (the
+    cache is an optimisation, never a source of errors). The least recently used sources
+    beyond the cache's bounds are removed like the libraries.
+
+    Parameters
+    ----------
+    tag : str
+        The prefix of the file's name.
+    inputs : iterable
+        Everything the generated text depends on (sympy objects, numbers, strings).
+    generate : callable
+        Returns the source; called only when it is not cached.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    CompilationError
+        From ``generate`` (or when no cache folder is usable).
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from fldisc.numeric import ccode
+    >>> a = sp.Symbol("a")
+    >>> make = lambda: ccode.c_function("twice", [("x", [a])], [2 * a])
+    >>> first = ccode.cached_source("doctest", [a, 2 * a], make)
+    >>> ccode.cached_source("doctest", [a, 2 * a], lambda: "not called") == first
+    True
+    """
+    folder = cache_dir()
+    path = folder / f"{tag}_{source_key(tag, inputs)}.c"
+    try:
+        text = path.read_text()
+        os.utime(path)
+        return text
+    except OSError:
+        pass
+    text = generate()
+    _write_atomically(path, text)
+    evict(folder, pattern="*.c")
+    return text
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file (a reader never sees half a file);
+    a failure leaves nothing behind."""
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
 
 
 def c_body(groups: Sequence[tuple[str, Sequence[sp.Symbol]]], exprs: Sequence) -> tuple[list[str], list[str]]:

@@ -410,7 +410,8 @@ def _compile(cc: tuple[str, ...], source: str, target: Path) -> None:
         os.replace(out, target)  # atomic: a concurrent build of the same source is harmless
 
 
-def evict(folder: Path, max_files: int | None = None, max_bytes: int | None = None) -> list[Path]:
+def evict(folder: Path, max_files: int | None = None, max_bytes: int | None = None,
+          pattern: str = "*.so") -> list[Path]:
     """Remove the least recently used libraries of ``folder`` beyond the bounds.
 
     Parameters
@@ -419,6 +420,9 @@ def evict(folder: Path, max_files: int | None = None, max_bytes: int | None = No
         A cache folder.
     max_files, max_bytes : int, optional
         The bounds (default ``CACHE_MAX_FILES`` and ``CACHE_MAX_BYTES``).
+    pattern : str, optional
+        The files counted and removed (default ``"*.so"``, the libraries; ``"*.c"`` for the
+        cached generated sources).
 
     Returns
     -------
@@ -440,7 +444,7 @@ def evict(folder: Path, max_files: int | None = None, max_bytes: int | None = No
     max_files = CACHE_MAX_FILES if max_files is None else max_files
     max_bytes = CACHE_MAX_BYTES if max_bytes is None else max_bytes
     libs = []
-    for path in folder.glob("*.so"):
+    for path in folder.glob(pattern):
         try:
             info = path.stat()
         except OSError:

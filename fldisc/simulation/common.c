@@ -4,7 +4,7 @@
  * set) and the storage of every `every`-th step. Completed by the generated functions phi, dphi
  * and factors, by the macros N (states), M (inputs) and NF (factors of the singular set), and
  * optionally by SPARSE_SOLVE, a generated solver for DPhi that touches only its structural
- * nonzeros. The status codes are kernel.STATUS.
+ * nonzeros. Preceded by fldisc_kernel.h (the argument structs and the status enum fk_status).
  */
 #include <math.h>
 #include <string.h>
@@ -61,14 +61,14 @@ static int newton_phi(const double *z, double *y, const double *p) {
             double a = fabs(r[i]);
             if (!(a <= res)) res = (a == a) ? a : INFINITY;
         }
-        if (res <= tol) return 0;
-        if (res == INFINITY) return 3;
-        if (it == NEWTON_MAXIT) return 1;
+        if (res <= tol) return FK_DONE;
+        if (res == INFINITY) return FK_NOT_FINITE;
+        if (it == NEWTON_MAXIT) return FK_NO_CONVERGENCE;
 #ifdef SPARSE_SOLVE
-        if (SPARSE_SOLVE(y, p, r)) { dphi(y, p, J); if (lu_solve(J, r)) return 2; }
+        if (SPARSE_SOLVE(y, p, r)) { dphi(y, p, J); if (lu_solve(J, r)) return FK_SINGULAR; }
 #else
         dphi(y, p, J);
-        if (lu_solve(J, r)) return 2;
+        if (lu_solve(J, r)) return FK_SINGULAR;
 #endif
         double step = 0.0, size = 0.0;
         for (int i = 0; i < N; i++) {
@@ -77,11 +77,11 @@ static int newton_phi(const double *z, double *y, const double *p) {
             if (!(a <= step)) step = (a == a) ? a : INFINITY;
             if (b > size) size = b;
         }
-        if (step == INFINITY) return 3;
+        if (step == INFINITY) return FK_NOT_FINITE;
         /* at machine precision the residual stops shrinking: accept a stagnated tiny update */
-        if (step <= 1e-15 * (1.0 + size) && res <= 1e4 * tol) return 0;
+        if (step <= 1e-15 * (1.0 + size) && res <= 1e4 * tol) return FK_DONE;
     }
-    return 1;
+    return FK_NO_CONVERGENCE;
 }
 
 /* 0 when every factor of the singular set has, at x, the sign it has at xi_0 (with margin). */
@@ -90,15 +90,15 @@ static int same_component(const double *x, const double *p, const double *signs,
     double s[NB];
     factors(x, p, s);
     double tol = stol * (1.0 + maxabs(x, N));
-    for (int j = 0; j < NF; j++) if (!(s[j] * signs[j] > tol)) return 5;
+    for (int j = 0; j < NF; j++) if (!(s[j] * signs[j] > tol)) return FK_FACTOR;
 #else
     (void)x; (void)p; (void)signs; (void)stol;
 #endif
-    return 0;
+    return FK_DONE;
 }
 
 static int check_state(const double *x, const double *p, const double *signs, double bound, double stol) {
-    if (!(maxabs(x, N) <= bound)) return 4;
+    if (!(maxabs(x, N) <= bound)) return FK_DIVERGED;
     return same_component(x, p, signs, stol);
 }
 
@@ -108,6 +108,11 @@ static int check_state(const double *x, const double *p, const double *signs, do
 static void store_x(double *X, const double *x, long k, long ph, long K, long every) {
     if (ph == 0) memcpy(X + (k / every) * N, x, sizeof(double) * N);
     else if (k == K) memcpy(X + ((K + every - 1) / every) * N, x, sizeof(double) * N);
+}
+
+/* The rows L of x_out per trajectory: steps 0, every, 2 every, ..., and the last step K. */
+static long kept_states(const fk_loop_args *a) {
+    return (a->steps + a->every - 1) / a->every + 1;
 }
 
 static void store_u(double *U, const double *u, long k, long ph, long every) {

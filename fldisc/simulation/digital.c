@@ -2,7 +2,8 @@
  * the state xi_k = (x_k, w_k), computes mu_k, runs its compensator as a recursion and holds the
  * plant input u_k over [t_k, t_{k+1}), while the continuous plant flows.
  *
- * Preceded by common.c (Newton's method for Phi, LU, the state checks) and completed by
+ * Preceded by fldisc_kernel.h (the argument structs, the status enum fk_status) and common.c
+ * (Newton's method for Phi, LU, the state checks) and completed by
  * generated functions (digital.py): phi, dphi, factors (of the singular set),
  * feedback (alpha(y) + beta(y) v), plant_input (u from (xi, mu)), plant_rhs (f + g u of the
  * plant) and, when the system has a compensator, comp_rate (gamma + delta mu); by the macros
@@ -10,10 +11,8 @@
  * and by the Runge-Kutta tableau RK_S, RK_A, RK_B of the plant's integrator (explicit, fixed
  * step, `sub` substeps per held step).
  *
- * Status codes (as in runtime.c, shared with kernel.STATUS): 0 done, 1 Newton did not converge,
- * 2 singular Jacobian, 3 non-finite value in Newton, 4 diverged, 5 a factor of the singular set
- * vanished or changed sign, 6 the control is not finite, 7 the base point lies in another
- * component of the regular set (the caller then takes that step in Python).
+ * A loop returning FK_OTHER_COMPONENT found the base point in another component of the regular
+ * set: the caller then takes that step in Python.
  */
 #define NQ (N - NX)
 
@@ -41,18 +40,23 @@ static int flow(double *x, const double *u, double h, long sub, const double *p)
     return all_finite(x, NX);
 }
 
-/* One held step for tests and for the Python side: x (N) -> xn (N) under mu. */
-int digital_step(const double *x, const double *mu, double h, long sub, const double *p, double *xn) {
+/* One held step x (N) -> xn (N) under mu: FK_DONE, or FK_DIVERGED when it is not finite. */
+static int held_step(const double *x, const double *mu, double h, long sub, const double *p, double *xn) {
     double u[MP];
     plant_input(x, mu, p, u);
     memcpy(xn, x, sizeof(double) * N);
-    if (!flow(xn, u, h, sub, p)) return 4;
+    if (!flow(xn, u, h, sub, p)) return FK_DIVERGED;
 #if NQ > 0
     double r[NQ];
     comp_rate(x, mu, p, r);
     for (int j = 0; j < NQ; j++) xn[NX + j] = x[NX + j] + h * r[j];
 #endif
-    return all_finite(xn, N) ? 0 : 4;
+    return all_finite(xn, N) ? FK_DONE : FK_DIVERGED;
+}
+
+/* One held step for tests and for the Python side. */
+long digital_step(const fk_step_args *a) {
+    return *a->status = held_step(a->x, a->mu, a->h, a->substeps, a->params, a->x_next);
 }
 
 /* The digital loop of one trajectory from step k0 (state xc, updated in place) to step K:
@@ -61,7 +65,7 @@ int digital_step(const double *x, const double *mu, double h, long sub, const do
  *   u_k = plant_input(xi_k, mu_k) held while the plant flows; w_{k+1} = w_k + h comp_rate.
  * Returns the step index of the state left in xc (the last good one, or for status 4/5 the
  * bad one) and sets *status. */
-long digital_loop(double *xc, long k0, long K, long every, double h, long sub, const double *kv,
+static long digital_loop(double *xc, long k0, long K, long every, double h, long sub, const double *kv,
                   const double *C, int base, const double *P, const double *PB, const double *p,
                   const double *signs, double bound, double stol, double *X, double *U, int *status) {
     double x[N], xn[N], z[N], v[M], mu[M], y[N], zeta[N];
@@ -84,38 +88,37 @@ long digital_loop(double *xc, long k0, long K, long every, double h, long sub, c
             memcpy(y, x, sizeof y);
             int c = newton_phi(zeta, y, p);
             if (c) { memcpy(xc, x, sizeof x); *status = c; return k; }
-            if (same_component(y, p, signs, stol)) { memcpy(xc, x, sizeof x); *status = 7; return k; }
+            if (same_component(y, p, signs, stol)) { memcpy(xc, x, sizeof x); *status = FK_OTHER_COMPONENT; return k; }
             feedback(y, v, p, mu);
         } else {
             feedback(x, v, p, mu);
         }
-        if (!all_finite(mu, M)) { memcpy(xc, x, sizeof x); *status = 6; return k; }
+        if (!all_finite(mu, M)) { memcpy(xc, x, sizeof x); *status = FK_CONTROL; return k; }
         store_u(U, mu, k, ph, every);
         ph = (ph + 1 == every) ? 0 : ph + 1;
-        if (digital_step(x, mu, h, sub, p, xn)) {
-            memcpy(xc, xn, sizeof xn); *status = 4; return k + 1;
-        }
+        if (held_step(x, mu, h, sub, p, xn)) { memcpy(xc, xn, sizeof xn); *status = FK_DIVERGED; return k + 1; }
         int s = check_state(xn, p, signs, bound, stol);
         if (s) { memcpy(xc, xn, sizeof xn); *status = s; return k + 1; }
         memcpy(x, xn, sizeof x);
         store_x(X, x, k + 1, ph, K, every);
     }
     memcpy(xc, x, sizeof x);
-    *status = 0;
+    *status = FK_DONE;
     return K;
 }
 
-/* Every row of a batch: XC (R x N) holds the initial states and, on return, each row's last
- * state; X (R x rows x N), U (R x urows x M) the stored states and controls. */
-void digital_batch(long R, double *XC, long K, long every, double h, long sub, const double *kv,
-                   const double *C, int base, const double *P, const double *PB, const double *p,
-                   const double *signs, const double *bounds, double stol, double *X, double *U,
-                   int *status, long *kend) {
-    long rows = (K + every - 1) / every + 1, urows = rows - 1;
-    for (long r = 0; r < R; r++) {
-        double *x = XC + r * N;
-        memcpy(X + r * rows * N, x, sizeof(double) * N);
-        kend[r] = digital_loop(x, 0, K, every, h, sub, kv, C, base, P, PB, p, signs + r * NB, bounds[r],
-                               stol, X + r * rows * N, U + r * urows * M, status + r);
+/* Rows r = 0..R-1, each from its own state xc[r] at step k0 into its block of x_out and u_out
+ * (see fk_loop_args). Returns the number of rows that stopped early. */
+long digital_loop_rows(const fk_loop_args *a) {
+    long lx = kept_states(a), failed = 0;
+    for (long r = 0; r < a->rows; r++) {
+        double *x = a->xc + r * N, *X = a->x_out + r * lx * N;
+        int st = FK_DONE;
+        if (a->k0 == 0) memcpy(X, x, sizeof(double) * N);
+        a->kend[r] = digital_loop(x, a->k0, a->steps, a->every, a->h, a->substeps, a->gain, a->offsets,
+                                  a->with_base, a->base_p, a->base_pb, a->params, a->signs + r * NB, a->bounds[r],
+                                  a->stol, X, a->u_out + r * (lx - 1) * M, &st);
+        failed += ((a->status[r] = st) != FK_DONE);
     }
+    return failed;
 }

@@ -16,10 +16,12 @@ linearizing feedback, a ``FeedbackLaw`` at ξ_k, a ``TrackingLaw`` with its offs
 This is the loop ``reference_trajectory(…, loop="digital")`` integrates with ``solve_ivp`` per
 step (and, for a system without compensator, the sampled loop). :func:`digital_loop` runs it
 for one initial state or a batch, in generated C: the plant is integrated over each held step by
-the explicit 8th-order Runge–Kutta method of Dormand and Prince (the tableau of scipy's DOP853)
+the explicit 8th-order Runge–Kutta method of Dormand and Prince (:mod:`fldisc.simulation.dop853`)
 with a fixed number of substeps (each at most :data:`MAX_SUBSTEP`); the tests check it against
-the ``solve_ivp`` reference. Where C cannot take a step (a base point's Newton solve fails or
-lands in another component of the regular set) that step is taken in Python, as in ``simulate``.
+the ``solve_ivp`` reference. It runs on the loop driver of ``simulate``
+(:mod:`fldisc.simulation.driver`): where C cannot take a step (a base point's Newton solve fails
+or lands in another component of the regular set) that step is taken in Python, and the
+method ``"step"`` takes every step in Python.
 
 :func:`zoh_step` is the exact one-step map of this loop (the plant's zero-order-hold map with the
 compensator's recursion) and :func:`prediction_error` a scheme's one-step error against it.
@@ -29,49 +31,55 @@ from __future__ import annotations
 
 import ctypes
 import math
-import os
 import warnings
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
-from functools import lru_cache
+from dataclasses import dataclass, fields as dataclass_fields
 from importlib.resources import files
 
 import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from .._singular import SINGULAR_TOL
-from ..errors import (CompilationError, CompilationWarning, ConvergenceError, DomainError, InvalidInputError,
-                      SingularPointError)
-from ..numeric.ccode import c_function, generating
+from ..errors import (CompilationError, CompilationWarning, ConvergenceError, DimensionError, DomainError,
+                      InvalidInputError, NonFiniteError, SingularPointError)
+from ..numeric import compile_scalar
+from ..numeric.ccode import c_function, cached_source, generating
 from ..numeric.toolchain import build
-from ..schemes import DiscreteSystem, step_value
+from ..schemes import DiscreteSystem, euler_discretization, step_value
 from ..systems import ControlAffineSystem, ExtendedSystem
-from .kernel import _LONG, STATUS, _ptr, factor_exprs, kernel_signs, remembered_build
-from .laws import Law, loop_params, resolve, theta_of, uses_scheme_feedback
-from .inputs import check_initial, initial, run_options, step_and_horizon, stride_of
-from .loops import DIVERGENCE_FACTOR, Ctx, _trajectory, honest_control, state_check
+from . import dop853
+from .cabi import INT, StepArgs, fill, header
+from .driver import DIVERGENCE_FACTOR, LoopContext, finish, open_run, run_compiled, run_python, state_check
+from .kernel import LoopLibrary, factor_exprs, param_array, remembered_build, shared_functions, shared_inputs
+from .laws import Law, theta_of, uses_scheme_feedback
+from .loops import honest_control
 from .references import REF_ATOL, REF_RTOL
 from .trajectory import Trajectory, domain_failure
 
 #: The longest substep of the plant's integrator within one held step: a step h is split into
 #: ⌈h / MAX_SUBSTEP⌉ substeps.
 MAX_SUBSTEP = 0.01
-DIGITAL_METHODS = ("auto", "compiled", "python")
+DIGITAL_METHODS = ("auto", "compiled", "step")
 
 
 # --- the plant and its integrator --------------------------------------------------------------
 
-@lru_cache(maxsize=1)
 def tableau() -> tuple[np.ndarray, np.ndarray]:
-    """(A, b) of the explicit 8th-order Runge–Kutta method of Dormand and Prince (12 stages),
-    from scipy's DOP853: y_{n+1} = y_n + Δ Σ b_i k_i, k_i = f(y_n + Δ Σ_{j<i} A_ij k_j)."""
-    from scipy.integrate._ivp import dop853_coefficients as dop
+    """(A, b) of the explicit 8th-order Runge–Kutta method of Dormand and Prince (12 stages,
+    :mod:`fldisc.simulation.dop853`): y_{n+1} = y_n + Δ Σ b_i k_i, k_i = f(y_n + Δ Σ_{j<i} A_ij k_j).
 
-    s = dop.N_STAGES
-    A, b = np.array(dop.A[:s, :s], dtype=float), np.array(dop.B, dtype=float)
-    A.flags.writeable = b.flags.writeable = False
-    return A, b
+    Returns
+    -------
+    A : numpy.ndarray, (12, 12), read-only
+    b : numpy.ndarray, (12,), read-only
+
+    Examples
+    --------
+    >>> from fldisc.simulation.digital import tableau
+    >>> A, b = tableau()
+    >>> A.shape, round(float(b.sum()), 14)
+    ((12, 12), 1.0)
+    """
+    return dop853.A, dop853.B
 
 
 def substeps_for(h: float, max_substep: float = MAX_SUBSTEP) -> int:
@@ -108,10 +116,28 @@ def plant_of(system: ControlAffineSystem) -> Plant:
     return system._memoized(("digital plant",), make)
 
 
-def _python_parts(p: Plant):
-    def make():
-        from ..numeric import compile_scalar
+def plant_callables(p: Plant):
+    """(u(ξ, μ), the compensator's rate or None) of a plant as pure-Python callables
+    (:func:`~fldisc.numeric.compile_scalar`), compiled once and remembered on its system.
 
+    Parameters
+    ----------
+    p : Plant
+
+    Returns
+    -------
+    tuple of callable (the second None without compensator)
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.digital import plant_callables, plant_of
+    >>> ex = fd.examples.paper_example()
+    >>> u_fun, rate = plant_callables(plant_of(ex.extended))
+    >>> rate(list(ex.x0), [1.0, 2.0], ())
+    [2.0]
+    """
+    def make():
         s = p.system
         u_fun = compile_scalar(p.u_expr, s.x, s.u, s.params)
         rate = None if p.rate is None else compile_scalar(p.rate, s.x, s.u, s.params)
@@ -122,7 +148,7 @@ def _python_parts(p: Plant):
 def _flow_python(p: Plant, x, u, h, sub, pv) -> np.ndarray:
     """The plant over one held step by the same Runge–Kutta method as the C loop (numpy)."""
     rhs = p.plant._rhs_scalar
-    A, b = tableau()
+    A, b = dop853.A, dop853.B
     y = np.array(x, dtype=float)
     dt = h / sub
     u = tuple(map(float, u))
@@ -136,7 +162,7 @@ def _flow_python(p: Plant, x, u, h, sub, pv) -> np.ndarray:
 
 
 def _step_python(p: Plant, xi, mu, h, sub, pv) -> np.ndarray:
-    u_fun, rate = _python_parts(p)
+    u_fun, rate = plant_callables(p)
     nx = p.nx
     out = np.array(xi, dtype=float)
     with np.errstate(all="ignore"):
@@ -149,93 +175,98 @@ def _step_python(p: Plant, xi, mu, h, sub, pv) -> np.ndarray:
 
 # --- the generated C ---------------------------------------------------------------------------
 
-class DigitalKernel:
+class DigitalKernel(LoopLibrary):
     """The digital loop of a system with the linearization ``lin`` in generated C (see
-    ``digital.c``): Φ, DΦ, the factors of the singular set and the feedback of ``lin``, the plant's
-    right-hand side, the plant input and the compensator's rate. Built once per linearization."""
+    ``digital.c``): the functions shared with :class:`~fldisc.simulation.kernel.Kernel` (Φ, DΦ,
+    the factors of the singular set, the feedback of ``lin``), the plant's right-hand side, the
+    plant input and the compensator's rate. Built once per linearization; its one loop is
+    ``"digital"`` (see :meth:`~fldisc.simulation.kernel.LoopLibrary.arguments`).
+
+    Parameters
+    ----------
+    lin : Linearization
+
+    Raises
+    ------
+    CompilerUnavailable, CompilationError
+        As for :class:`~fldisc.simulation.kernel.Kernel`.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.digital import kernel_of
+    >>> ex = fd.examples.paper_example()
+    >>> kernel = kernel_of(ex.linearization)
+    >>> round(float(kernel.step(ex.x0, [1.0, 2.0], 0.1, 10, ())[4]), 12)   # w + h μ²
+    0.2
+    """
+
+    ENTRIES = {"digital": ("digital_loop_rows", ("base_p", "base_pb"))}
+    owner = "the compiled digital loop"
 
     def __init__(self, lin):
         s = lin.system
         with generating(f"the digital loop of {s.name}"):
             source = DigitalKernel._source_of(lin)
         self.lib = lib = build(source, "digital")
-        P, L, D, I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
-        lib.digital_loop.restype = L
-        lib.digital_loop.argtypes = [P, L, L, L, D, L, P, P, I, P, P, P, P, D, D, P, P, P]
-        lib.digital_batch.restype = None
-        lib.digital_batch.argtypes = [L, P, L, L, D, L, P, P, I, P, P, P, P, P, D, P, P, P, P]
-        lib.digital_step.restype = I
-        lib.digital_step.argtypes = [P, P, D, L, P, P]
+        self._declare(lib)
+        lib.digital_step.restype = ctypes.c_long
+        lib.digital_step.argtypes = [ctypes.POINTER(StepArgs)]
         self.n, self.m, self.nd = s.n, s.m, len(s.domain)
+        self.nb = max(len(factor_exprs(lin)), 1)
 
     @staticmethod
     def _source_of(lin) -> str:
         s = lin.system
         p = plant_of(s)
-        A, b = tableau()
+        inputs = ("digital", *shared_inputs(lin), tuple(s.u), tuple(p.plant.x), tuple(p.plant.u),
+                  tuple(p.plant.params), p.plant.rhs, p.u_expr, p.rate, dop853.A.tobytes().hex(),
+                  dop853.B.tobytes().hex())
+        generated = cached_source("digital", inputs, lambda: DigitalKernel._generate(lin, p))
+        return "\n\n".join([header(), generated] + [files("fldisc.simulation").joinpath(f).read_text()
+                                                      for f in ("common.c", "digital.c")])
+
+    @staticmethod
+    def _generate(lin, p: Plant) -> str:
+        s = lin.system
+        A, b = dop853.A, dop853.B
         x, mu, par = s.x, s.u, s.params
         rows = ",\n".join("    {" + ", ".join(repr(float(a)) for a in row) + "}" for row in A)
         parts = [
-            f"#define N {s.n}\n#define NX {p.nx}\n#define M {s.m}\n#define MP {p.plant.m}\n"
-            f"#define NF {len(factor_exprs(lin))}\n#define RK_S {len(b)}",
+            f"#define NX {p.nx}\n#define MP {p.plant.m}\n#define RK_S {len(b)}",
             f"static const double RK_A[RK_S][RK_S] = {{\n{rows}}};",
             "static const double RK_B[RK_S] = {" + ", ".join(repr(float(v)) for v in b) + "};",
-            c_function("phi", [("x", x), ("p", par)], list(lin.phi)),
-            c_function("dphi", [("x", x), ("p", par)], list(lin.jacobian)),
-            c_function("factors", [("x", x), ("p", par)], factor_exprs(lin) or [0]),
-            c_function("feedback", [("x", x), ("v", lin.v), ("p", par)], list(lin.feedback)),
+            shared_functions(lin),
             c_function("plant_input", [("x", x), ("u", mu), ("p", par)], list(p.u_expr)),
             c_function("plant_rhs", [("x", p.plant.x), ("u", p.plant.u), ("p", p.plant.params)], list(p.plant.rhs)),
         ]
         if p.rate is not None:
             parts.append(c_function("comp_rate", [("x", x), ("u", mu), ("p", par)], list(p.rate)))
-        parts += [files("fldisc.simulation").joinpath(f).read_text() for f in ("common.c", "digital.c")]
         return "\n\n".join(parts)
 
-    @staticmethod
-    def _f(a) -> np.ndarray:
-        return np.ascontiguousarray(a, dtype=float)
+    def step(self, xi, mu, h, sub, params) -> np.ndarray:
+        """One held step ξ_k ↦ ξ_{k+1} under μ_k in C (for tests).
 
-    def step(self, xi, mu, h, sub, pv) -> np.ndarray:
-        """One held step ξ_k ↦ ξ_{k+1} under μ_k (for tests)."""
-        xn = np.empty(self.n)
-        pv = self._f(pv if len(pv) else [0.0])
-        self.lib.digital_step(_ptr(self._f(xi)), _ptr(self._f(mu)), float(h), int(sub), _ptr(pv), _ptr(xn))
-        return xn
+        Parameters
+        ----------
+        xi, mu : array-like
+            ξ_k (n,) and μ_k (m,).
+        h : float
+        sub : int
+            Integrator substeps.
+        params : sequence of float
 
-    def _common(self, ctx):
-        kv = self._f(ctx.law.kv)
-        C = None if ctx.law.offsets is None else self._f(ctx.law.offsets)
-        P, PB = (self._f(a) for a in ctx.base_parts)
-        pv = self._f(ctx.pv if len(ctx.pv) else [0.0])
-        return kv, C, P, PB, pv
-
-    def loop(self, ctx, xc, k0, X, U, r):
-        kv, C, P, PB, pv = self._common(ctx)
-        st = np.zeros(1, dtype=np.intc)
-        sg = kernel_signs(ctx.signs[r], self.nd)
-        k = self.lib.digital_loop(_ptr(xc), k0, ctx.K, ctx.stride, ctx.h, ctx.sub, _ptr(kv),
-                                  None if C is None else _ptr(C), int(ctx.base), _ptr(P), _ptr(PB), _ptr(pv),
-                                  _ptr(sg), float(ctx.bound[r]), SINGULAR_TOL, _ptr(X), _ptr(U), _ptr(st))
-        return int(k), int(st[0])
-
-    def batch(self, ctx, XC, X, U, rows=slice(None)):
-        """Rows ``rows`` of the batch (XC, X, U are those rows, contiguous); returns (status, kend)."""
-        kv, C, P, PB, pv = self._common(ctx)
-        R = len(XC)
-        status = np.zeros(R, dtype=np.intc)
-        kend = np.zeros(R, dtype=_LONG)
-        sg = kernel_signs(ctx.signs[rows], self.nd)
-        bounds = self._f(ctx.bound[rows])
-        self.lib.digital_batch(R, _ptr(XC), ctx.K, ctx.stride, ctx.h, ctx.sub, _ptr(kv),
-                               None if C is None else _ptr(C), int(ctx.base), _ptr(P), _ptr(PB), _ptr(pv),
-                               _ptr(sg), _ptr(bounds), SINGULAR_TOL, _ptr(X), _ptr(U), _ptr(status), _ptr(kend))
-        return status, kend
-
-
-def kernel_of(lin) -> DigitalKernel:
-    """The digital loop's C kernel of ``lin`` (built once, remembered on the linearization)."""
-    return remembered_build(lin, ("digital kernel",), lambda: DigitalKernel(lin))
+        Returns
+        -------
+        numpy.ndarray
+            ξ_{k+1}; not finite where the plant's flow is not.
+        """
+        fields = dict(substeps=int(sub), h=float(h), x=np.ascontiguousarray(xi, dtype=float),
+                      mu=np.ascontiguousarray(mu, dtype=float), params=param_array(params),
+                      x_next=np.empty(self.n), status=np.zeros(1, dtype=INT))
+        args = fill(StepArgs, "DigitalKernel.step", {"N": self.n, "M": self.m, "P": 1}, fields)
+        self.lib.digital_step(ctypes.byref(args))
+        return fields["x_next"]
 
 
 # --- the exact one-step map and a scheme's error against it -------------------------------------
@@ -277,7 +308,7 @@ def zoh_step(system, xi, mu, h, params=None, *, rtol: float = REF_RTOL, atol: fl
     system = _continuous(system, "zoh_step")
     x, u, hv, pv = _one_step_args(system, xi, mu, h, params, "zoh_step")
     p = plant_of(system)
-    u_fun, rate = _python_parts(p)
+    u_fun, rate = plant_callables(p)
     nx = p.nx
     uk = tuple(map(float, u_fun(x.tolist(), u.tolist(), pv)))
     rhs = p.plant._rhs_scalar
@@ -343,8 +374,6 @@ def _continuous(system, owner) -> ControlAffineSystem:
 
 
 def _one_step_args(system, xi, mu, h, params, owner):
-    from ..errors import DimensionError, NonFiniteError
-
     x, u = np.array(xi, dtype=float), np.array(mu, dtype=float)
     if x.shape != (system.n,) or u.shape != (system.m,):
         raise DimensionError(f"{owner}: ξ of shape {x.shape} and μ of shape {u.shape}, expected "
@@ -357,17 +386,16 @@ def _one_step_args(system, xi, mu, h, params, owner):
 # --- the loop ----------------------------------------------------------------------------------
 
 @dataclass
-class DigitalCtx(Ctx):
+class DigitalContext(LoopContext):
+    """The loop context of the digital loop: the plant, the integrator's substeps, whether the
+    feedback acts at a base point (with Φ(y_k) = P z_k + PB v_k, ``base_parts`` = (P, PB)) and
+    whether C's failed steps are taken in Python (``fallback``)."""
+
     plant: Plant = None
     sub: int = 1
     base: bool = False
     base_parts: tuple = ()
-    label: str = ""
     fallback: bool = True
-
-    @property
-    def name(self):
-        return self.label
 
 
 def _base_parts(dsys, law: Law, h: float, n: int, m: int):
@@ -380,7 +408,7 @@ def _base_parts(dsys, law: Law, h: float, n: int, m: int):
     return True, (P, th * h * (P @ np.array(lin.B, float)))
 
 
-def _python_step(ctx: DigitalCtx, k: int, xi: np.ndarray, r: int):
+def _python_step(ctx: DigitalContext, k: int, xi: np.ndarray, r: int):
     """(ξ_{k+1} or None, μ_k or None, Failure or None): one step of row r in Python."""
     mu = None
     if ctx.law.kind == "callable":  # the user's own code: whatever it raises propagates unchanged
@@ -402,83 +430,19 @@ def _python_step(ctx: DigitalCtx, k: int, xi: np.ndarray, r: int):
     return xn, mu, state_check(ctx, k + 1, xn, r)
 
 
-def _run_python(ctx: DigitalCtx, X0):
-    N = len(X0)
-    X, U = ctx.arrays(N)
-    failures = []
-    for r in range(N):
-        fail = _continue_python(ctx, X0[r].copy(), 0, X[r], U[r], r)
-        if fail is not None:
-            failures.append(fail)
-    return X, U, failures
+def kernel_of(lin) -> DigitalKernel:
+    """The digital loop's C kernel of ``lin`` (built once, remembered on the linearization)."""
+    return remembered_build(lin, ("digital kernel",), lambda: DigitalKernel(lin))
 
 
-def _continue_python(ctx, xi, k0, X, U, r, kernel=None):
-    """Row r from step k0 in Python; with a kernel, back to C after each step Python took."""
-    if k0 == 0:
-        ctx.store(X, U, 0, x=xi)
-    for k in range(k0, ctx.K):
-        xn, mu, fail = _python_step(ctx, k, xi, r)
-        if mu is not None:
-            ctx.store(X, U, k, u=mu)
-        if fail is not None:
-            return fail
-        ctx.store(X, U, k + 1, x=xn)
-        xi = xn
-        if kernel is not None and k + 1 < ctx.K:
-            return _continue_c(ctx, kernel, xi, k + 1, X, U, r)
-    return None
-
-
-def _continue_c(ctx, kernel, xc, k0, X, U, r):
-    """Row r from step k0 in C; the steps C stops at are decided (or taken) in Python."""
-    k, status = kernel.loop(ctx, xc, k0, X, U, r)
-    return _after_c(ctx, kernel, xc, k, status, X, U, r)
-
-
-def _after_c(ctx, kernel, xc, k, status, X, U, r):
-    if status == 0:
-        return None
-    if status in (4, 5):  # the state k is bad: the Python check names it (and may accept it)
-        fail = state_check(ctx, k, xc, r)
-        if fail is not None:
-            return fail
-        ctx.store(X, U, k, x=xc)
-        return None if k >= ctx.K else _continue_c(ctx, kernel, xc, k, X, U, r)
-    if not ctx.fallback:
-        return domain_failure(ctx.name, k, ctx.t[k], xc, ctx.row(r),
-                              f"the controller has no value at ξ_k: {STATUS.get(status, status)} "
-                              f"(from ξ_k, in C; fallback=False)", k)
-    return _continue_python(ctx, xc.copy(), k, X, U, r, kernel)
-
-
-#: A batch of at least this many rows per worker is split over the machine's cores (the C loop
-#: releases the GIL; rows are independent, so the result does not depend on the split).
-ROWS_PER_WORKER = 512
-
-
-def _run_c(ctx: DigitalCtx, X0):
-    kernel = kernel_of(ctx.lin)
-    N = len(X0)
-    X, U = ctx.arrays(N)
-    XC = np.ascontiguousarray(X0, dtype=float).copy()
-    workers = max(1, min(os.cpu_count() or 1, N // ROWS_PER_WORKER))
-    if workers == 1:
-        status, kend = kernel.batch(ctx, XC, X, U)
-    else:
-        cuts = np.linspace(0, N, workers + 1).astype(int)
-        parts = [(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
-        with ThreadPoolExecutor(workers) as pool:
-            done = list(pool.map(lambda ab: kernel.batch(ctx, XC[ab[0]:ab[1]], X[ab[0]:ab[1]], U[ab[0]:ab[1]],
-                                                         rows=slice(*ab)), parts))
-        status = np.concatenate([d[0] for d in done])
-        kend = np.concatenate([d[1] for d in done])
-    failures = []
-    for r in np.flatnonzero(status):
-        fail = _after_c(ctx, kernel, XC[r], int(kend[r]), int(status[r]), X[r], U[r], r)
-        if fail is not None:
-            failures.append(fail)
-    return X, U, failures
+def _run_c(ctx: DigitalContext, X0):
+    P, PB = (np.ascontiguousarray(a, dtype=float) for a in ctx.base_parts)
+    law = ctx.law
+    fields = dict(steps=ctx.K, every=ctx.stride, h=ctx.h, substeps=ctx.sub,
+                  gain=np.ascontiguousarray(law.K, dtype=float),
+                  offsets=None if law.offsets is None else np.ascontiguousarray(law.offsets, dtype=float),
+                  with_base=ctx.base, base_p=P, base_pb=PB, params=param_array(ctx.pv))
+    return run_compiled(ctx, kernel_of(ctx.lin), "digital", fields, X0, _python_step, fallback=ctx.fallback)
 
 
 def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None = None, method: str = "auto",
@@ -500,10 +464,11 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
         The sampling period and the horizon (a multiple of h); h defaults to the scheme's.
     substeps : int, optional
         Integrator substeps per held step (default ⌈h / MAX_SUBSTEP⌉).
-    method : {"auto", "compiled", "python"}
-        "compiled" is the generated C loop (gain and tracking laws); "python" the same loop in
-        Python (any controller); "auto" takes the first that applies. Where the C cannot be
-        generated, compiled or loaded, a CompilationWarning says why and "python" runs.
+    method : {"auto", "compiled", "step"}
+        "compiled" is the generated C loop (gain and tracking laws); "step" the same loop in
+        Python, step by step (any controller), as the method of the same name of
+        :func:`~fldisc.simulation.simulate`; "auto" takes the first that applies. Where the C
+        cannot be generated, compiled or loaded, a CompilationWarning says why and "step" runs.
     on_failure, bound_factor, params, keep
         As for :func:`~fldisc.simulation.simulate`.
     fallback : bool
@@ -537,64 +502,47 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
     True
     """
     owner = "digital_loop"
-    if isinstance(dsys, ControlAffineSystem):
+    shimmed = isinstance(dsys, ControlAffineSystem)
+    if shimmed:
         dsys = _shim(dsys)
     if not isinstance(dsys, DiscreteSystem):
         raise InvalidInputError(f"{owner}: dsys must be a DiscreteSystem or a ControlAffineSystem, got "
                                 f"{type(dsys).__name__}")
-    run_options(owner, method, DIGITAL_METHODS, on_failure, bound_factor)
-    hv, K, t = step_and_horizon(dsys, h, T, owner)
-    if substeps is None:
-        sub = substeps_for(hv)
-    elif isinstance(substeps, (int, np.integer)) and not isinstance(substeps, bool) and substeps >= 1:
-        sub = int(substeps)
-    else:
+    if not (substeps is None or isinstance(substeps, (int, np.integer)) and not isinstance(substeps, bool)
+            and substeps >= 1):
         raise InvalidInputError(f"{owner}: substeps must be a positive integer, got {substeps!r}")
-    X0 = initial(x0, dsys.n, owner)
-    single = X0.ndim == 1
-    X0 = np.atleast_2d(X0)
-    law = resolve(dsys, controller, owner)
-    if law.tracking is not None:
-        law = replace(law, offsets=law.tracking.offsets(law.lin, t[:-1], dsys, hv))
-    pv = loop_params(dsys.system, law, params, owner)
-    lin = law.lin if law.lin is not None else getattr(dsys, "linearization", None)
-    signs = check_initial(dsys.system, lin, X0, pv, owner)
-    can_c = law.kind == "gain"
-    if method == "compiled" and not can_c:
-        raise InvalidInputError(f"{owner}: method 'compiled' needs a gain or tracking law; use method='python'")
-    use_c = can_c and method != "python"
-    base, parts = _base_parts(dsys, law, hv, dsys.n, dsys.m)
-    bound = bound_factor * np.maximum(1.0, np.max(np.abs(X0), axis=1))
-    label = (f"digital loop of {dsys.system.name} under the controller of {dsys.name}"
-             if not getattr(dsys, "_digital_shim", False) else f"digital loop of {dsys.system.name}")
     if not isinstance(fallback, bool):
         raise InvalidInputError(f"{owner}: fallback must be True or False, got {fallback!r}")
-    ctx = DigitalCtx(dsys, law, lin, hv, K, t, pv, signs, bound, stride_of(keep, K), plant=plant_of(dsys.system),
-                     sub=sub, base=base, base_parts=parts, label=label, fallback=fallback)
-    if use_c:
+    ctx, X0, single = open_run(owner, dsys, x0, controller, h, T, method, DIGITAL_METHODS, on_failure,
+                               bound_factor, params, keep)
+    law = ctx.law
+    if method == "compiled" and law.kind != "gain":
+        raise InvalidInputError(f"{owner}: method 'compiled' needs a gain or tracking law; use method='step'")
+    base, parts = _base_parts(dsys, law, ctx.h, dsys.n, dsys.m)
+    label = (f"digital loop of {dsys.system.name}" if shimmed
+             else f"digital loop of {dsys.system.name} under the controller of {dsys.name}")
+    ctx = DigitalContext(**{f.name: getattr(ctx, f.name) for f in dataclass_fields(LoopContext)},
+                         plant=plant_of(dsys.system), sub=substeps_for(ctx.h) if substeps is None else int(substeps),
+                         base=base, base_parts=parts, fallback=fallback)
+    ctx.label = label
+    method = "compiled" if law.kind == "gain" and method != "step" else "step"
+    if method == "compiled":
         try:
             X, U, failures = _run_c(ctx, X0)
         except CompilationError as exc:
             warnings.warn(f"{owner}: the compiled digital loop of {dsys.system.name} is not available, so the "
                           f"Python loop runs instead: {exc}", CompilationWarning, stacklevel=2)
-            use_c = False
-    if not use_c:
-        X, U, failures = _run_python(ctx, X0)
-    used = "digital, compiled" if use_c else "digital, python"
-    traj = _trajectory(ctx, X, U, failures, single, used, on_failure)
-    return traj
+            method = "step"
+    if method == "step":
+        X, U, failures = run_python(ctx, X0, _python_step)
+    return finish(ctx, X, U, failures, single, f"digital, {method}", on_failure)
 
 
 def _shim(system: ControlAffineSystem) -> DiscreteSystem:
     """A stand-in scheme for a bare system: its Euler scheme, whose controller is every law at ξ_k."""
-    from ..schemes import euler_discretization
-
-    def make():
-        s = euler_discretization(system, sp.Symbol("h_digital", positive=True))
-        object.__setattr__(s, "_digital_shim", True)
-        return s
-    return system._memoized(("digital shim",), make)
+    return system._memoized(("digital shim",),
+                            lambda: euler_discretization(system, sp.Symbol("h_digital", positive=True)))
 
 
-__all__ = ["DIGITAL_METHODS", "MAX_SUBSTEP", "DigitalKernel", "digital_loop", "prediction_error",
-           "substeps_for", "tableau", "zoh_step"]
+__all__ = ["DIGITAL_METHODS", "MAX_SUBSTEP", "DigitalContext", "DigitalKernel", "digital_loop", "plant_callables",
+           "prediction_error", "substeps_for", "tableau", "zoh_step"]

@@ -5,6 +5,12 @@ A :class:`Kernel` holds the C functions Φ, DΦ, the factors of the singular set
 explicit right-hand side, or its image Φ(ξ_{k+1}) = Q(ξ_k, μ_k) in the chart), and the
 feedback α(y) + β(y)v; the step h and the parameters are arguments too. It is built once per
 (scheme, linearization) and remembered on the scheme.
+
+The functions both C loops share (Φ, DΦ and its sparse solver, the factors, the feedback) come
+from one generator, :func:`shared_functions`; the generated source is cached on disk under a
+hash of its sympy inputs (:func:`fldisc.numeric.ccode.cached_source`), so a warm cache skips
+code generation. The entry points take one typed struct each (:mod:`fldisc.simulation.cabi`),
+whose arrays are checked before C sees them.
 """
 
 from __future__ import annotations
@@ -16,22 +22,13 @@ import numpy as np
 import sympy as sp
 
 from .._sym import domain_points
-from ..errors import CompilationError
-from ..numeric.ccode import c_function, generating, sparse_solve, static_pivot_order
+from ..errors import CompilationError, InvalidInputError
+from ..numeric.ccode import c_function, cached_source, generating, sparse_solve, static_pivot_order
 from ..numeric.toolchain import CompilerUnavailable, build, compiler, compiler_problem
+from .cabi import INT, LONG, LoopArgs, PathArgs, Status, fill, header
 
-_LONG = np.dtype(f"i{ctypes.sizeof(ctypes.c_long)}")
-_P, _L, _D, _I = ctypes.c_void_p, ctypes.c_long, ctypes.c_double, ctypes.c_int
-
-#: What a status code of the C loops means (kernel.py and runtime.c share them).
-STATUS = {1: "Newton's method for Φ⁻¹ did not converge", 2: "DΦ is singular along Newton's method",
-          3: "Φ is not real and finite along Newton's method", 4: "diverged",
-          5: "a factor of the singular set vanished or changed sign", 6: "the control is not finite",
-          7: "Newton's root lies in another component of the regular set"}
-
-
-def _ptr(a: np.ndarray) -> int:
-    return a.ctypes.data
+#: What a status code of the C loops means (the status enum of ``fldisc_kernel.h``).
+STATUS = {int(s): s.meaning for s in Status if s}
 
 
 def chart_step(dsys):
@@ -97,31 +94,98 @@ def _pivot_order(lin) -> list[int]:
     return static_pivot_order([[float(e) for e in J.xreplace(point).row(i)] for i in range(J.rows)])
 
 
-def _source(dsys, lin, step, explicit: bool, nf: int) -> str:
-    """The C source of the kernel of (dsys, lin): its generated functions and the runtime. The
-    C loops' factors are those of the singular set, then the expressions of the system's
-    declared domain (each positive inside it): a state leaving the domain stops the C loop,
-    and the Python check names it."""
+def shared_inputs(lin) -> tuple:
+    """The sympy inputs of :func:`shared_functions` (what its cache key hashes).
+
+    Parameters
+    ----------
+    lin : Linearization
+
+    Returns
+    -------
+    tuple
+        The states, parameters and new inputs v, Φ, α, β, and the factors the C loops watch.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.kernel import shared_inputs
+    >>> len(shared_inputs(fd.examples.paper_example().linearization))
+    7
+    """
     s = lin.system
-    n, m = s.n, s.m
-    target = step[1] if step is not None else sp.zeros(n, 1)
-    gains = sp.Matrix(m, n, [sp.Dummy(f"k{i}") for i in range(m * n)])
-    law = lin.alpha + lin.beta * gains * lin.phi
-    x, u, p = s.x, dsys.u, s.params
-    parts = [
-        f"#define N {n}\n#define M {m}\n#define NF {nf}\n#define EXPLICIT {int(explicit)}\n"
-        f"#define SPARSE_SOLVE sparse_dphi",
+    return (tuple(s.x), tuple(s.params), tuple(lin.v), lin.phi, lin.alpha, lin.beta, tuple(factor_exprs(lin)))
+
+
+def shared_functions(lin) -> str:
+    """The C functions both generated loops use: ``phi``, ``dphi``, ``sparse_dphi`` (DΦ solved
+    with a static pivot order on its structural nonzeros), ``factors`` (see
+    :func:`factor_exprs`) and ``feedback`` (α(x) + β(x)v), with the macros N, M, NF and
+    SPARSE_SOLVE.
+
+    Parameters
+    ----------
+    lin : Linearization
+
+    Returns
+    -------
+    str
+        C99 source.
+
+    Raises
+    ------
+    CompilationError
+        No point of the domain of DΦ to choose the pivot order.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.kernel import shared_functions
+    >>> src = shared_functions(fd.examples.paper_example().linearization)
+    >>> [name in src for name in ("static void phi(", "static int sparse_dphi(", "#define NF 1")]
+    [True, True, True]
+    """
+    s = lin.system
+    x, p = s.x, s.params
+    factors = factor_exprs(lin)
+    return "\n\n".join([
+        f"#define N {s.n}\n#define M {s.m}\n#define NF {len(factors)}\n#define SPARSE_SOLVE sparse_dphi",
         sparse_solve("sparse_dphi", [("x", x), ("p", p)], lin.jacobian, _pivot_order(lin)),
         c_function("phi", [("x", x), ("p", p)], list(lin.phi)),
         c_function("dphi", [("x", x), ("p", p)], list(lin.jacobian)),
-        c_function("factors", [("x", x), ("p", p)], factor_exprs(lin) or [0]),
-        c_function("law", [("x", x), ("k", list(gains)), ("p", p)], list(law)),
-        c_function("target", [("x", x), ("u", u), ("h", [dsys.h]), ("p", p)], list(target)),
+        c_function("factors", [("x", x), ("p", p)], factors or [0]),
         c_function("feedback", [("x", x), ("v", lin.v), ("p", p)], list(lin.feedback)),
-        files("fldisc.simulation").joinpath("common.c").read_text(),
-        files("fldisc.simulation").joinpath("runtime.c").read_text(),
-    ]
-    return "\n\n".join(parts)
+    ])
+
+
+def _gain_symbols(m: int, n: int) -> sp.Matrix:
+    """The entries of the gain K as symbols of the C law (fixed, so that cache keys repeat)."""
+    return sp.Matrix(m, n, [sp.Dummy(f"k{i}", dummy_index=4_000_000_000 + i) for i in range(m * n)])
+
+
+def _loop_functions(dsys, lin, step) -> str:
+    """The law α + βKΦ and the scheme's step (its explicit map or its image in the chart)."""
+    s = lin.system
+    target = step[1] if step is not None else sp.zeros(s.n, 1)
+    gains = _gain_symbols(s.m, s.n)
+    law = lin.alpha + lin.beta * gains * lin.phi
+    x, p = s.x, s.params
+    return "\n\n".join([
+        c_function("law", [("x", x), ("k", list(gains)), ("p", p)], list(law)),
+        c_function("target", [("x", x), ("u", dsys.u), ("h", [dsys.h]), ("p", p)], list(target)),
+    ])
+
+
+def _source(dsys, lin, step, explicit: bool) -> str:
+    """The C source of the kernel of (dsys, lin): the header, the generated functions (cached
+    under a hash of their inputs) and the runtime. The C loops' factors are those of the
+    singular set, then the expressions of the system's declared domain (each positive inside
+    it): a state leaving the domain stops the C loop, and the Python check names it."""
+    inputs = ("loop", *shared_inputs(lin), tuple(dsys.u), dsys.h, explicit, None if step is None else step[1])
+    generated = cached_source("loop", inputs, lambda: "\n\n".join(
+        [f"#define EXPLICIT {int(explicit)}", shared_functions(lin), _loop_functions(dsys, lin, step)]))
+    runtime = [files("fldisc.simulation").joinpath(f).read_text() for f in ("common.c", "runtime.c")]
+    return "\n\n".join([header(), generated, *runtime])
 
 
 def factor_exprs(lin) -> list:
@@ -230,15 +294,138 @@ def remembered_build(owner, key, make):
     return built
 
 
-class Kernel:
+class LoopLibrary:
+    """A built library of generated C loops: its sizes, its typed entry points and the checked
+    construction of their arguments (see :mod:`fldisc.simulation.cabi`).
+
+    Attributes
+    ----------
+    lib : ctypes.CDLL
+        The library (set by the subclass).
+    n, m : int
+        Numbers of states and inputs.
+    nd : int
+        Conditions of the declared domain, checked in C after the factors.
+    nb : int
+        Signs per row.
+    ENTRIES : dict
+        kind → (C function, the optional arrays that kind needs).
+    owner : str
+        The loop's name in messages.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.loops import kernel_for
+    >>> ex = fd.examples.paper_example()
+    >>> kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
+    >>> isinstance(kernel, LoopLibrary), sorted(kernel.ENTRIES)
+    (True, ['compiled', 'linear'])
+    """
+
+    ENTRIES: dict = {}
+    owner = "the compiled loop"
+
+    def _declare(self, lib) -> None:
+        for name, _ in self.ENTRIES.values():
+            getattr(lib, name).restype = ctypes.c_long
+            getattr(lib, name).argtypes = [ctypes.POINTER(LoopArgs)]
+
+    def arguments(self, kind: str, **values) -> LoopArgs:
+        """The checked arguments of the loop ``kind`` for the rows of ``values["xc"]``.
+
+        Parameters
+        ----------
+        kind : str
+            A key of ``ENTRIES``.
+        **values
+            The fields of :class:`~fldisc.simulation.cabi.LoopArgs` (``rows``, ``status`` and
+            ``kend`` are made here; ``k0`` defaults to 0, ``substeps`` to 1, ``with_base`` to
+            False, optional arrays to None). ``signs`` are those of the singular-set factors,
+            (R, nf): the domain conditions' signs are appended here.
+
+        Returns
+        -------
+        LoopArgs
+            Its ``.arrays`` hold the arrays (``status`` and ``kend`` are read after the run).
+
+        Raises
+        ------
+        InvalidInputError, DimensionError
+            An unknown kind, or an argument that does not fit (see
+            :func:`~fldisc.simulation.cabi.fill`).
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.loops import kernel_for
+        >>> ex = fd.examples.paper_example()
+        >>> kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
+        >>> args = kernel.arguments("compiled", xc=np.array([ex.x0]), x_out=np.empty((1, 2, 5)),
+        ...                         u_out=np.empty((1, 1, 2)), steps=10, every=10, h=0.01,
+        ...                         gain=ex.controller.gain, params=np.zeros(1), signs=np.ones((1, 1)),
+        ...                         bounds=np.array([1e6]), stol=1e-10)
+        >>> args.rows, args.steps, sorted(args.arrays)[:3]
+        (1, 10, ['bounds', 'gain', 'kend'])
+        """
+        if kind not in self.ENTRIES:
+            raise InvalidInputError(f"{self.owner}: no loop {kind!r}; the loops are {sorted(self.ENTRIES)}")
+        made = sorted({"rows", "status", "kend"} & set(values))
+        if made:
+            raise InvalidInputError(f"{self.owner}: the fields {made} are made here, not given")
+        rows = len(values["xc"])
+        fields = dict(k0=0, substeps=1, with_base=False, offsets=None, closed=None, ah=None, bh=None, base_p=None,
+                      base_pb=None, zc=None)
+        fields.update(values, rows=rows, status=np.zeros(rows, dtype=INT), kend=np.zeros(rows, dtype=LONG))
+        fields["with_base"] = int(fields["with_base"])
+        fields["signs"] = kernel_signs(fields["signs"], self.nd)
+        K, every = fields["steps"], fields["every"]
+        dims = {"N": self.n, "M": self.m, "NB": self.nb, "R": rows, "K": K, "L": (K + every - 1) // every + 1,
+                "P": 1}
+        args = fill(LoopArgs, self.owner, dims, fields, self.ENTRIES[kind][1])
+        args.kind = kind
+        return args
+
+    def run(self, args: LoopArgs) -> int:
+        """Run the loop ``args`` was made for; returns the number of rows that stopped early
+        (their status in ``args.arrays["status"]``, a :class:`~fldisc.simulation.cabi.Status`,
+        and the step reached in ``args.arrays["kend"]``).
+
+        Parameters
+        ----------
+        args : LoopArgs
+            From :meth:`arguments`.
+
+        Returns
+        -------
+        int
+
+        Examples
+        --------
+        >>> import numpy as np, fldisc as fd
+        >>> from fldisc.simulation.loops import kernel_for
+        >>> ex = fd.examples.paper_example()
+        >>> kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
+        >>> far = np.array([[0.5, 0.2, 0.1, 0.2, 0.0]]) * 1e3       # beyond the divergence bound
+        >>> args = kernel.arguments("compiled", xc=far, x_out=np.empty((1, 2, 5)), u_out=np.empty((1, 1, 2)),
+        ...                         steps=10, every=10, h=0.01, gain=ex.controller.gain, params=np.zeros(1),
+        ...                         signs=np.ones((1, 1)), bounds=np.array([10.0]), stol=1e-10)
+        >>> kernel.run(args), [Status(s).name for s in args.arrays["status"]]
+        (1, ['DIVERGED'])
+        """
+        return int(getattr(self.lib, self.ENTRIES[args.kind][0])(ctypes.byref(args)))
+
+
+class Kernel(LoopLibrary):
     """The compiled loops of ``dsys`` with the linearization ``lin`` (whose Φ, factors and law
     they use).
 
     Generates the C source of the module docstring, builds it (or loads the cached library, see
-    :func:`fldisc.numeric.toolchain.build`) and declares the argument types of its entry points.
-    :func:`~fldisc.simulate` builds one per (scheme, linearization) and remembers it on the
-    scheme. The methods work on float arrays in place and return C status codes (see
-    ``STATUS``); they do not validate their arguments.
+    :func:`fldisc.numeric.toolchain.build`) and declares its entry points. :func:`~fldisc.simulate`
+    builds one per (scheme, linearization) and remembers it on the scheme. The loops are
+    ``"compiled"`` (the closed loop μ = α + βKΦ, or a tracking law, through the scheme's step in
+    C) and ``"linear"`` (the loop linear in z, Φ⁻¹ by Newton's method in C); their arguments
+    are made and checked by :meth:`arguments` and run by :meth:`run`.
 
     Parameters
     ----------
@@ -256,6 +443,8 @@ class Kernel:
         Number of factors of the singular set.
     nd : int
         Number of conditions of the system's declared domain (checked in C after the factors).
+    nb : int
+        Signs per row, max(nf + nd, 1).
     explicit : bool
         Whether the step is an explicit map (else Φ⁻¹ is solved by Newton's method in C).
     lib : ctypes.CDLL
@@ -271,221 +460,54 @@ class Kernel:
 
     Examples
     --------
-    >>> import fldisc as fd
-    >>> from fldisc.simulation.kernel import Kernel
+    >>> import numpy as np, fldisc as fd
+    >>> from fldisc.simulation.loops import kernel_for
     >>> ex = fd.examples.paper_example()
-    >>> kernel = Kernel(ex.scheme("lifted forward"), ex.linearization)
+    >>> scheme = ex.scheme("lifted forward")
+    >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
     >>> kernel.n, kernel.m, kernel.nf, kernel.explicit
     (5, 2, 1, False)
+
+    One trajectory of 100 steps of the closed loop, in C:
+
+    >>> X, U = np.full((1, 101, 5), np.nan), np.full((1, 100, 2), np.nan)
+    >>> args = kernel.arguments("compiled", xc=np.array([ex.x0]), x_out=X, u_out=U, steps=100,
+    ...                         every=1, h=0.01, gain=ex.controller.gain, params=np.zeros(1),
+    ...                         signs=np.ones((1, 1)), bounds=np.array([1e6]), stol=1e-10)
+    >>> kernel.run(args), args.arrays["kend"].tolist()
+    (0, [100])
+    >>> honest = fd.simulate(scheme, ex.x0, ex.controller, T=1.0, method="step")
+    >>> bool(np.allclose(X[0], honest.x, rtol=0, atol=1e-12))
+    True
+
+    A wrong array is refused before C sees it:
+
+    >>> kernel.arguments("compiled", xc=np.array([ex.x0]), x_out=X[:, :50], u_out=U, steps=100,
+    ...                  every=1, h=0.01, gain=ex.controller.gain, params=np.zeros(1),
+    ...                  signs=np.ones((1, 1)), bounds=np.array([1e6]), stol=1e-10)
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.DimensionError: the compiled loop: the array x_out has shape (1, 50, 5), expected (1, 101, 5) (R, L, N)
     """
+
+    ENTRIES = {"compiled": ("closed_loop_rows", ()),
+               "linear": ("linear_loop_rows", ("closed", "ah", "bh", "base_p", "base_pb", "zc"))}
 
     def __init__(self, dsys, lin):
         s = lin.system
-        n, m = s.n, s.m
-        self.n, self.m, self.nf = n, m, len(lin.singular_set)
-        self.nd = len(lin.system.domain)
+        self.n, self.m, self.nf = s.n, s.m, len(lin.singular_set)
+        self.nd = len(s.domain)
+        self.nb = max(self.nf + self.nd, 1)
         step = chart_step(dsys)
         self.explicit = step is not None and step[0] == "explicit"
         with generating(dsys.name):
-            source = _source(dsys, lin, step, self.explicit, self.nf + self.nd)
+            source = _source(dsys, lin, step, self.explicit)
         self.lib = lib = build(source, "loop")
-        lib.closed_loop.restype = _L
-        lib.closed_loop.argtypes = [_P, _L, _L, _L, _D, _P, _P, _P, _P, _D, _D, _P, _P, _P]
-        lib.linear_loop.restype = _L
-        lib.linear_loop.argtypes = [_P, _P, _L, _L, _L, _P, _P, _P, _P, _P, _I, _P, _P, _P, _P, _D, _D, _P, _P, _P]
-        lib.closed_loop_batch.restype = None
-        lib.closed_loop_batch.argtypes = [_L, _P, _L, _L, _D, _P, _P, _P, _P, _P, _D, _P, _P, _P, _P]
-        lib.linear_loop_batch.restype = None
-        lib.linear_loop_batch.argtypes = [_L, _P, _P, _L, _L, _P, _P, _P, _P, _P, _I, _P, _P, _P, _P, _P, _D, _P,
-                                          _P, _P, _P]
-        lib.inverse_path.restype = _L
-        lib.inverse_path.argtypes = [_P, _P, _L, _P, _P, _P]
+        self._declare(lib)
+        lib.inverse_path.restype = ctypes.c_long
+        lib.inverse_path.argtypes = [ctypes.POINTER(PathArgs)]
 
-    @staticmethod
-    def _f(a, shape=None) -> np.ndarray:
-        out = np.ascontiguousarray(a, dtype=float)
-        return out if shape is None else out.reshape(shape)
-
-    def _signs(self, signs) -> np.ndarray:
-        return kernel_signs(signs, self.nd)
-
-    def closed_loop(self, xc, k0, K, every, h, kv, C, pv, signs, bound, stol, X, U):
-        """Run the closed loop of one trajectory from step k0 (state ``xc``, updated in place);
-        ``C`` the offsets c_k of a tracking law (or None). Returns (step reached, status).
-
-        Parameters
-        ----------
-        xc : numpy.ndarray, (n,)
-            ξ_{k0}, float64 and contiguous; on return the last state reached (or the bad one).
-        k0, K : int
-            First step and number of steps of the whole run.
-        every : int
-            The storage stride.
-        h : float
-            The step.
-        kv : array-like, (m·n,)
-            The gain K, row-major.
-        C : array-like or None
-            The offsets c_k, (K, m), of a tracking law.
-        pv : sequence of float
-            Parameter values.
-        signs : array-like, (nf,)
-            The signs of the singular-set factors at ξ_0 (the component to stay in).
-        bound : float
-            Divergence bound on max|ξ_k|.
-        stol : float
-            Tolerance of a vanishing factor (relative to 1 + max|ξ_k|).
-        X, U : numpy.ndarray
-            (L, n) and (L − 1, m): the kept states and controls, written in place from k0 on.
-
-        Returns
-        -------
-        k : int
-            The step reached (K when status is 0).
-        status : int
-            0, or a key of ``STATUS`` saying why the loop stopped at step k.
-
-        Examples
-        --------
-        >>> import numpy as np, fldisc as fd
-        >>> from fldisc.simulation.loops import kernel_for
-        >>> ex = fd.examples.paper_example()
-        >>> scheme = ex.scheme("lifted forward")
-        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
-        >>> X, U = np.full((101, 5), np.nan), np.full((100, 2), np.nan)
-        >>> X[0] = ex.x0
-        >>> kernel.closed_loop(ex.x0.copy(), 0, 100, 1, 0.01, ex.controller.gain.ravel(), None, (),
-        ...                    [1.0], 1e6, 1e-10, X, U)
-        (100, 0)
-        >>> honest = fd.simulate(scheme, ex.x0, ex.controller, T=1.0, method="step")
-        >>> bool(np.allclose(X, honest.x, rtol=0, atol=1e-12))
-        True
-        """
-        st = np.zeros(1, dtype=np.intc)
-        kv, pv, sg = self._f(kv), self._f(pv if len(pv) else [0.0]), self._signs(signs)
-        Cp = None if C is None else self._f(C)
-        k = self.lib.closed_loop(_ptr(xc), k0, K, every, h, _ptr(kv), None if Cp is None else _ptr(Cp), _ptr(pv),
-                                 _ptr(sg), bound, stol, _ptr(X), _ptr(U), _ptr(st))
-        return int(k), int(st[0])
-
-    def linear_loop(self, xc, zc, k0, K, every, lin_parts, kv, C, pv, signs, bound, stol, X, U):
-        """The loop linear in z for one trajectory (see ``runtime.c``); ``lin_parts`` is
-        (A_h + B_hK, A_h, B_h, P, PB, with_base).
-
-        z_{k+1} = (A_h + B_hK)z_k (+ B_h c_k), and ξ_{k+1} = Φ⁻¹(z_{k+1}) by Newton's method from
-        ξ_k; the control is the scheme's feedback at the base point (P = (I − θhA)⁻¹,
-        PB = θhPB give Φ(y_k) = P z_k + PB v_k when ``with_base``).
-
-        Parameters
-        ----------
-        xc, zc : numpy.ndarray, (n,)
-            ξ_{k0} and z_{k0} = Φ(ξ_{k0}), updated in place.
-        k0, K, every : int
-            First step, number of steps, storage stride.
-        lin_parts : tuple
-            (A_h + B_hK, A_h, B_h, P, PB, with_base).
-        kv : array-like, (m, n)
-            The gain K.
-        C, pv, signs, bound, stol, X, U
-            As for :meth:`closed_loop`.
-
-        Returns
-        -------
-        k : int
-            The step reached.
-        status : int
-            0, or a key of ``STATUS``.
-
-        Examples
-        --------
-        >>> import numpy as np, fldisc as fd
-        >>> from fldisc.simulation.loops import kernel_for
-        >>> ex = fd.examples.paper_example()
-        >>> scheme = ex.scheme("lifted forward")
-        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
-        >>> K = ex.controller.gain
-        >>> Ah, Bh = scheme.linear_matrices()
-        >>> parts = (Ah + Bh @ K, Ah, Bh, np.eye(5), np.zeros((5, 2)), False)   # θ = 0: y_k = ξ_k
-        >>> X, U = np.full((101, 5), np.nan), np.full((100, 2), np.nan)
-        >>> X[0] = ex.x0
-        >>> kernel.linear_loop(ex.x0.copy(), ex.linearization.phi_numeric(ex.x0), 0, 100, 1, parts, K,
-        ...                    None, (), [1.0], 1e6, 1e-10, X, U)
-        (100, 0)
-        >>> honest = fd.simulate(scheme, ex.x0, ex.controller, T=1.0, method="step")
-        >>> bool(np.allclose(X, honest.x, rtol=0, atol=1e-12))
-        True
-        """
-        st = np.zeros(1, dtype=np.intc)
-        Mcl, Ah, Bh, P, PB, base = (self._f(a) if i < 5 else a for i, a in enumerate(lin_parts))
-        kv, pv, sg = self._f(kv), self._f(pv if len(pv) else [0.0]), self._signs(signs)
-        Cp = None if C is None else self._f(C)
-        k = self.lib.linear_loop(_ptr(xc), _ptr(zc), k0, K, every, _ptr(Mcl), _ptr(kv), None if Cp is None else _ptr(Cp),
-                                 _ptr(Ah), _ptr(Bh), int(base), _ptr(P), _ptr(PB), _ptr(pv), _ptr(sg), bound, stol,
-                                 _ptr(X), _ptr(U), _ptr(st))
-        return int(k), int(st[0])
-
-    def batch(self, kind, XC, K, every, h, kv, C, pv, signs, bounds, stol, X, U, ZC=None, lin_parts=None):
-        """Every row of a batch in C; returns (status per row, step reached per row). XC (R, n)
-        holds the initial states and, on return, each row's last state (or its bad state).
-
-        Parameters
-        ----------
-        kind : {"compiled", "linear"}
-            Which loop (see :meth:`closed_loop`, :meth:`linear_loop`).
-        XC : numpy.ndarray, (R, n)
-            Initial states, updated in place.
-        K, every, h, kv, C, pv, stol
-            As for :meth:`closed_loop`.
-        signs : numpy.ndarray, (R, nf)
-            The signs of the factors at each row's ξ_0.
-        bounds : array-like, (R,)
-            Each row's divergence bound.
-        X, U : numpy.ndarray
-            (R, L, n) and (R, L − 1, m), written in place.
-        ZC : numpy.ndarray, (R, n), optional
-            z_0 of each row (``kind="linear"``).
-        lin_parts : tuple, optional
-            As for :meth:`linear_loop` (``kind="linear"``).
-
-        Returns
-        -------
-        status : numpy.ndarray of int, (R,)
-        kend : numpy.ndarray of int, (R,)
-
-        Examples
-        --------
-        >>> import numpy as np, fldisc as fd
-        >>> from fldisc.simulation.loops import kernel_for
-        >>> ex = fd.examples.paper_example()
-        >>> scheme = ex.scheme("lifted forward")
-        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
-        >>> XC = np.array([ex.x0, 0.5 * ex.x0])
-        >>> X, U = np.full((2, 101, 5), np.nan), np.full((2, 100, 2), np.nan)
-        >>> X[:, 0] = XC
-        >>> status, kend = kernel.batch("compiled", XC, 100, 1, 0.01, ex.controller.gain.ravel(), None,
-        ...                             (), np.ones((2, 1)), np.full(2, 1e6), 1e-10, X, U)
-        >>> status.tolist(), kend.tolist()
-        ([0, 0], [100, 100])
-        """
-        R = len(XC)
-        status = np.zeros(R, dtype=np.intc)
-        kend = np.zeros(R, dtype=_LONG)
-        kv, pv = self._f(kv), self._f(pv if len(pv) else [0.0])
-        sg = self._signs(signs)
-        bounds = self._f(bounds)
-        Cp = None if C is None else self._f(C)
-        cp = None if Cp is None else _ptr(Cp)
-        if kind == "compiled":
-            self.lib.closed_loop_batch(R, _ptr(XC), K, every, h, _ptr(kv), cp, _ptr(pv), _ptr(sg), _ptr(bounds),
-                                       stol, _ptr(X), _ptr(U), _ptr(status), _ptr(kend))
-        else:
-            Mcl, Ah, Bh, P, PB, base = (self._f(a) if i < 5 else a for i, a in enumerate(lin_parts))
-            self.lib.linear_loop_batch(R, _ptr(XC), _ptr(ZC), K, every, _ptr(Mcl), _ptr(kv), cp, _ptr(Ah), _ptr(Bh),
-                                       int(base), _ptr(P), _ptr(PB), _ptr(pv), _ptr(sg), _ptr(bounds), stol,
-                                       _ptr(X), _ptr(U), _ptr(status), _ptr(kend))
-        return status, kend
-
-    def inverse_path(self, x0, Z, pv):
+    def inverse_path(self, x0, Z, params):
         """Φ⁻¹ along the rows of Z, each continued from the previous (the first from x0);
         returns (rows solved, status).
 
@@ -495,31 +517,50 @@ class Kernel:
             The start of Newton's method for the first row.
         Z : array-like, (L, n)
             Points in z.
-        pv : sequence of float
+        params : sequence of float
             Parameter values.
 
         Returns
         -------
         Y : numpy.ndarray
             (k, n): the preimages of the first k rows.
-        status : int
-            0, or a key of ``STATUS`` for row k.
+        status : Status
+            DONE, or why row k was not solved.
 
         Examples
         --------
         >>> import numpy as np, fldisc as fd
         >>> from fldisc.simulation.loops import kernel_for
         >>> ex = fd.examples.paper_example()
-        >>> scheme = ex.scheme("lifted forward")
-        >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
+        >>> kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
         >>> z0 = ex.linearization.phi_numeric(ex.x0)
         >>> Y, status = kernel.inverse_path(ex.x0, [0.9 * z0, 0.8 * z0], ())
-        >>> status, bool(np.allclose(ex.linearization.phi_numeric(Y[1]), 0.8 * z0))
-        (0, True)
+        >>> status.name, bool(np.allclose(ex.linearization.phi_numeric(Y[1]), 0.8 * z0))
+        ('DONE', True)
         """
-        Z = self._f(Z)
-        Y = np.empty_like(Z)
-        st = np.zeros(1, dtype=np.intc)
-        pv = self._f(pv if len(pv) else [0.0])
-        k = self.lib.inverse_path(_ptr(self._f(x0)), _ptr(Z), len(Z), _ptr(pv), _ptr(Y), _ptr(st))
-        return Y[:k], int(st[0])
+        Z = np.ascontiguousarray(Z, dtype=float)
+        fields = dict(length=len(Z), x0=np.ascontiguousarray(x0, dtype=float), z=Z, params=param_array(params),
+                      y=np.empty_like(Z), status=np.zeros(1, dtype=INT), solved=np.zeros(1, dtype=LONG))
+        args = fill(PathArgs, "Kernel.inverse_path", {"N": self.n, "R": len(Z), "P": 1}, fields)
+        k = self.lib.inverse_path(ctypes.byref(args))
+        return fields["y"][:k], Status(int(fields["status"][0]))
+
+
+def param_array(values) -> np.ndarray:
+    """Parameter values as the C loops take them: float64, at least one entry.
+
+    Parameters
+    ----------
+    values : sequence of float
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> from fldisc.simulation.kernel import param_array
+    >>> param_array(()).tolist(), param_array((2, 3)).tolist()
+    ([0.0], [2.0, 3.0])
+    """
+    return np.array(values if len(values) else [0.0], dtype=float)

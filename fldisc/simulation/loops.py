@@ -30,95 +30,31 @@ the state, and carries the trajectory up to the last good state as ``.partial``;
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .._singular import SINGULAR_TOL
 from ..errors import (CompilationError, CompilationWarning, ConvergenceError, DimensionError, DomainError,
                       InvalidInputError, NotEvaluableError, SingularPointError, StabilityWarning)
 from ..schemes import DiscreteSystem, FLScheme
-from .inputs import check_initial, initial, kept_steps, run_options, step_and_horizon, stride_of
-from .kernel import STATUS, Kernel, chart_kind, remembered_build
+from .driver import DIVERGENCE_FACTOR, LoopContext, finish, open_run, run_compiled, run_python, state_check
+from .inputs import initial
+from .kernel import Kernel, chart_kind, param_array, remembered_build
+from .laws import Law, resolve, theta_of, uses_scheme_feedback
 from .stability import stability_message
-from .laws import Law, loop_params, resolve, theta_of, uses_scheme_feedback
-from .trajectory import Trajectory, divergence_failure, domain_failure
+from .trajectory import Trajectory, domain_failure
 
-#: A state with ‖ξ_k‖∞ > DIVERGENCE_FACTOR · max(1, ‖ξ_0‖∞) counts as diverged.
-DIVERGENCE_FACTOR = 1e6
 METHODS = ("auto", "compiled", "linear", "step")
-
-
-# --- the loop context --------------------------------------------------------------------------
-
-@dataclass
-class Ctx:
-    dsys: DiscreteSystem
-    law: Law
-    lin: object
-    h: float
-    K: int
-    t: np.ndarray
-    pv: tuple
-    signs: np.ndarray
-    bound: np.ndarray
-    stride: int
-
-    @property
-    def name(self):
-        return self.dsys.name
-
-    def row(self, r):
-        return None if len(self.bound) == 1 else int(r)
-
-    def arrays(self, N):
-        L = len(kept_steps(self.K, self.stride))
-        return np.full((N, L, self.dsys.n), np.nan), np.full((N, L - 1, self.dsys.m), np.nan)
-
-    def store(self, X, U, k, x=None, u=None):
-        """Store x_k and/or u_k of one row (X: (L, n), U: (L−1, m)) where the stride keeps them."""
-        s, K = self.stride, self.K
-        if x is not None:
-            if k % s == 0:
-                X[k // s] = x
-            elif k == K:
-                X[-1] = x
-        if u is not None and k % s == 0 and k < K:
-            U[k // s] = u
-
-
-def state_check(ctx: Ctx, k: int, xi, r: int):
-    """Divergence, declared-domain and singular-set check of the state ξ_k of row r (a Failure
-    or None)."""
-    xi = np.asarray(xi, dtype=float)
-    if not np.all(np.isfinite(xi)) or np.max(np.abs(xi)) > ctx.bound[r]:
-        return divergence_failure(ctx.name, k, ctx.t[k], xi, ctx.bound[r], ctx.row(r))
-    left = ctx.dsys.system.domain_message(xi, ctx.pv)
-    if left is not None:
-        return domain_failure(ctx.name, k, ctx.t[k], xi, ctx.row(r),
-                              f"the state left the declared domain of {ctx.dsys.system.name}: {left}", k - 1)
-    lin = ctx.lin
-    if lin is not None and ctx.signs.shape[1]:
-        with np.errstate(all="ignore"):
-            S = lin._factors_batch(xi[None, :], ctx.pv)[0]
-        tol = SINGULAR_TOL * (1.0 + float(np.max(np.abs(xi))))
-        for j, f in enumerate(lin.singular_set):
-            if not S[j] * ctx.signs[r, j] > tol:
-                what = "vanishes" if abs(S[j]) <= tol else "changed sign"
-                return domain_failure(ctx.name, k, ctx.t[k], xi, ctx.row(r),
-                                      f"the factor {f} of the singular set {what} (= {S[j]:.3g})", k - 1)
-    return None
 
 
 # --- the honest loop ---------------------------------------------------------------------------
 
-def law_input(ctx: Ctx, z: np.ndarray, k: int) -> np.ndarray:
+def law_input(ctx: LoopContext, z: np.ndarray, k: int) -> np.ndarray:
     """v_k = Kz_k (+ c_k for a tracking law)."""
     v = ctx.law.K @ z
     return v if ctx.law.offsets is None else v + ctx.law.offsets[k]
 
 
-def honest_control(ctx: Ctx, xi: np.ndarray, r: int, k: int):
+def honest_control(ctx: LoopContext, xi: np.ndarray, r: int, k: int):
     """(μ_k, base point or None) from the controller itself (for the scheme's own feedback, its
     base point in the component of the regular set that contains ξ_0 of row r)."""
     law, dsys = ctx.law, ctx.dsys
@@ -141,7 +77,7 @@ def honest_control(ctx: Ctx, xi: np.ndarray, r: int, k: int):
     return lin._feedback_fun(y, v, ctx.pv)[:, 0], y
 
 
-def preimage_in_component(ctx: Ctx, lin, z, near, r) -> np.ndarray:
+def preimage_in_component(ctx: LoopContext, lin, z, near, r) -> np.ndarray:
     """Φ⁻¹(z) in the component of the regular set that contains ξ_0 of row r: Newton from
     ``near`` (for small steps, the branch continued from it); else the closed-form branch (where
     there is a cheap one) that lands in that component nearest to ``near``, polished by Newton;
@@ -165,7 +101,7 @@ def preimage_in_component(ctx: Ctx, lin, z, near, r) -> np.ndarray:
     return lin._inverse(z, near, ctx.pv, admissible=inside)
 
 
-def _same_component(ctx: Ctx, pts: np.ndarray, r: int) -> bool:
+def _same_component(ctx: LoopContext, pts: np.ndarray, r: int) -> bool:
     if ctx.lin is None or not ctx.signs.shape[1]:
         return True
     with np.errstate(all="ignore"):
@@ -173,7 +109,7 @@ def _same_component(ctx: Ctx, pts: np.ndarray, r: int) -> bool:
     return bool(np.all(S * ctx.signs[r][None, :] > 0))
 
 
-def _implicit_step(ctx: Ctx, xi, mu, base, r, k):
+def _implicit_step(ctx: LoopContext, xi, mu, base, r, k):
     """ξ_{k+1} of an implicit scheme: the root of its equations in the component of the regular
     set that contains ξ_0 (with base points there too, and equal to the feedback's base point
     when the control came from the scheme's feedback). Newton from the default start first —
@@ -215,7 +151,7 @@ def _implicit_step(ctx: Ctx, xi, mu, base, r, k):
     raise last
 
 
-def honest_step(ctx: Ctx, k: int, xi: np.ndarray, r: int):
+def honest_step(ctx: LoopContext, k: int, xi: np.ndarray, r: int):
     """(ξ_{k+1} or None, μ_k or None, Failure or None) from the good state ξ_k of row r."""
     dsys = ctx.dsys
     mu = base = None
@@ -240,102 +176,42 @@ def honest_step(ctx: Ctx, k: int, xi: np.ndarray, r: int):
     return xn, mu, state_check(ctx, k + 1, xn, r)
 
 
-def run_step(ctx: Ctx, X0):
-    N = len(X0)
-    X, U = ctx.arrays(N)
-    failures = []
-    for r in range(N):
-        xi = X0[r]
-        ctx.store(X[r], U[r], 0, x=xi)
-        for k in range(ctx.K):
-            xn, mu, fail = honest_step(ctx, k, xi, r)
-            if mu is not None:
-                ctx.store(X[r], U[r], k, u=mu)
-            if fail is not None:
-                failures.append(fail)
-                break
-            ctx.store(X[r], U[r], k + 1, x=xn)
-            xi = xn
-    return X, U, failures
-
-
-# --- the C loops -------------------------------------------------------------------------------
-
 def kernel_for(dsys, lin) -> Kernel:
     """The C kernel of (dsys, lin), built once and remembered on the scheme (CompilationError
     when it cannot be built, see :func:`~fldisc.simulation.kernel.remembered_build`)."""
     return remembered_build(dsys, ("kernel", lin), lambda: Kernel(dsys, lin))
 
 
-def _linear_parts(ctx: Ctx):
-    dsys, law = ctx.dsys, ctx.law
-    lin = dsys.linearization
-    Ah, Bh = dsys.linear_matrices(ctx.h)
-    th = theta_of(dsys)
-    n = Ah.shape[0]
-    P = np.linalg.inv(np.eye(n) - th * ctx.h * np.array(lin.A, float))
-    PB = th * ctx.h * (P @ np.array(lin.B, float))
-    return Ah + Bh @ law.K, Ah, Bh, P, PB, th != 0
+def _loop_fields(ctx: LoopContext, kind: str) -> dict:
+    """The arguments of the C loop ``kind`` that every row shares."""
+    law = ctx.law
+    fields = dict(steps=ctx.K, every=ctx.stride, h=ctx.h, gain=_c_array(law.K),
+                  offsets=None if law.offsets is None else _c_array(law.offsets), params=param_array(ctx.pv))
+    if kind == "linear":
+        dsys = ctx.dsys
+        lin = dsys.linearization
+        Ah, Bh = dsys.linear_matrices(ctx.h)
+        th = theta_of(dsys)
+        P = np.linalg.inv(np.eye(dsys.n) - th * ctx.h * np.array(lin.A, float))
+        PB = th * ctx.h * (P @ np.array(lin.B, float))
+        fields.update(closed=_c_array(Ah + Bh @ law.K), ah=_c_array(Ah), bh=_c_array(Bh), base_p=_c_array(P),
+                      base_pb=_c_array(PB), with_base=th != 0)
+    return fields
 
 
-def _c_run(ctx: Ctx, kernel: Kernel, kind: str, xc, k0, X, U, r, zc=None, parts=None, stopped=None):
-    """Run row r in C from step k0 (or, with ``stopped`` = (k, status), from where a batch call
-    stopped) and redo in Python each step C cannot take. Returns a Failure or None."""
-    bound, signs = ctx.bound[r], ctx.signs[r]
-    while True:
-        if stopped is not None:
-            (k, status), stopped = stopped, None
-        elif kind == "compiled":
-            k, status = kernel.closed_loop(xc, k0, ctx.K, ctx.stride, ctx.h, ctx.law.kv, ctx.law.offsets, ctx.pv,
-                                           signs, bound, SINGULAR_TOL, X, U)
-        else:
-            k, status = kernel.linear_loop(xc, zc, k0, ctx.K, ctx.stride, parts, ctx.law.K, ctx.law.offsets, ctx.pv,
-                                           signs, bound, SINGULAR_TOL, X, U)
-        if status == 0:
-            return None
-        if status in (4, 5):  # the state k is bad: the Python check names it (and may accept it)
-            fail = state_check(ctx, k, xc, r)
-            if fail is not None:
-                return fail
-            ctx.store(X, U, k, x=xc)
-        else:  # C could not take the step from ξ_k: the honest step decides
-            xn, mu, fail = honest_step(ctx, k, xc.copy(), r)
-            if mu is not None:
-                ctx.store(X, U, k, u=mu)
-            if fail is not None:
-                return fail
-            k += 1
-            ctx.store(X, U, k, x=xn)
-            xc[:] = xn
-        if zc is not None:
-            zc[:] = ctx.lin._phi(xc, ctx.pv)
-        k0 = k
-        if k0 >= ctx.K:
-            return None
+def _c_array(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
 
 
-def run_c(ctx: Ctx, X0, kind: str):
-    """The "compiled" or "linear" method: every row in C (a batch in one call), fallbacks in Python."""
+def run_c(ctx: LoopContext, X0, kind: str):
+    """The "compiled" or "linear" method: every row in C, the steps C cannot take in Python."""
     lin = ctx.lin if kind == "compiled" else ctx.dsys.linearization
     kernel = kernel_for(ctx.dsys, lin)
-    N = len(X0)
-    X, U = ctx.arrays(N)
-    XC = np.ascontiguousarray(X0, dtype=float).copy()
-    parts = _linear_parts(ctx) if kind == "linear" else None
-    ZC = lin._phi_batch(X0, ctx.pv) if kind == "linear" else None
-    if N == 1:
-        X[0, 0] = X0[0]
-        fail = _c_run(ctx, kernel, kind, XC[0], 0, X[0], U[0], 0, None if ZC is None else ZC[0], parts)
-        return X, U, [fail] if fail else []
-    status, kend = kernel.batch(kind, XC, ctx.K, ctx.stride, ctx.h, ctx.law.kv, ctx.law.offsets, ctx.pv, ctx.signs,
-                                ctx.bound, SINGULAR_TOL, X, U, ZC, parts)
-    failures = []
-    for r in np.flatnonzero(status):
-        fail = _c_run(ctx, kernel, kind, XC[r], None, X[r], U[r], r, None if ZC is None else ZC[r], parts,
-                      stopped=(int(kend[r]), int(status[r])))
-        if fail is not None:
-            failures.append(fail)
-    return X, U, failures
+    fields = _loop_fields(ctx, kind)
+    if kind == "compiled":
+        return run_compiled(ctx, kernel, kind, fields, X0, honest_step)
+    phi = lambda x: np.ravel(lin._phi(x, ctx.pv))  # noqa: E731
+    return run_compiled(ctx, kernel, kind, fields, X0, honest_step, zc=lin._phi_batch(X0, ctx.pv), phi=phi)
 
 
 def initial_state(lin, z0, near, params=None, pieces: int = 16) -> np.ndarray:
@@ -547,17 +423,9 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
 
 
 def _simulate(dsys, x0, controller, h, T, method, on_failure, bound_factor, params, keep) -> Trajectory:
-    run_options("simulate", method, METHODS, on_failure, bound_factor)
-    hv, K, t = step_and_horizon(dsys, h, T)
-    X0 = initial(x0, dsys.n)
-    single = X0.ndim == 1
-    X0 = np.atleast_2d(X0)
-    law = resolve(dsys, controller)
-    if law.tracking is not None:
-        law = replace(law, offsets=law.tracking.offsets(law.lin, t[:-1], dsys, hv))
-    pv = loop_params(dsys.system, law, params, "simulate")
-    lin = law.lin if law.lin is not None else getattr(dsys, "linearization", None)
-    signs = check_initial(dsys.system, lin, X0, pv, "simulate")
+    ctx, X0, single = open_run("simulate", dsys, x0, controller, h, T, method, METHODS, on_failure, bound_factor,
+                               params, keep)
+    law = ctx.law
     available = applicable(dsys, law)
     if method == "auto":
         prefer = ("compiled", "linear") if single else ("linear", "compiled")
@@ -566,11 +434,10 @@ def _simulate(dsys, x0, controller, h, T, method, on_failure, bound_factor, para
         raise InvalidInputError(f"simulate: method {method!r} does not apply to {dsys.name} with "
                                 f"{controller!r}; available: {available}")
     if "linear" in available:  # the loop is z_{k+1} = (A_h + B_hK)z_k (+ B_hc_k)
-        unstable = dsys._memoized(("stability", hv, law.K.tobytes()), lambda: stability_message(dsys, law.K, hv))
+        unstable = dsys._memoized(("stability", ctx.h, law.K.tobytes()),
+                                  lambda: stability_message(dsys, law.K, ctx.h))
         if unstable is not None:
             warnings.warn(f"simulate: {dsys.name}: {unstable}", StabilityWarning, stacklevel=3)
-    bound = bound_factor * np.maximum(1.0, np.max(np.abs(X0), axis=1))
-    ctx = Ctx(dsys, law, lin, hv, K, t, pv, signs, bound, stride_of(keep, K))
     if method != "step":
         try:
             X, U, failures = run_c(ctx, X0, method)
@@ -579,30 +446,8 @@ def _simulate(dsys, x0, controller, h, T, method, on_failure, bound_factor, para
                           f"loop runs instead: {exc}", CompilationWarning, stacklevel=3)
             method = "step"
     if method == "step":
-        X, U, failures = run_step(ctx, X0)
-    return _trajectory(ctx, X, U, failures, single, method, on_failure)
+        X, U, failures = run_python(ctx, X0, honest_step)
+    return finish(ctx, X, U, failures, single, method, on_failure)
 
 
-def _trajectory(ctx: Ctx, X, U, failures, single, method, on_failure) -> Trajectory:
-    failures = sorted(failures, key=lambda f: (f.k, -1 if f.row is None else f.row))
-    steps = kept_steps(ctx.K, ctx.stride)
-    t = ctx.t[steps]
-    for f in failures:  # NaN after the last good state of a failed row
-        r = 0 if f.row is None else f.row
-        X[r, steps > f.last_good] = np.nan
-        U[r, steps[:-1] >= max(f.last_good, 0)] = np.nan
-    label = f"{ctx.name}, h = {ctx.h:g}"
-    if single:
-        keep = int(np.sum(steps <= failures[0].last_good)) if failures else len(steps)
-        traj = Trajectory(t[:keep], X[0, :keep], U[0, :max(keep - 1, 0)], ctx.h, label, method,
-                          tuple(failures), ctx.pv, ctx.stride)
-    else:
-        traj = Trajectory(t, X, U, ctx.h, label, method, tuple(failures), ctx.pv, ctx.stride)
-    if failures and on_failure == "raise":
-        err = failures[0].error()
-        err.partial = traj
-        raise err
-    return traj
-
-
-__all__ = ["DIVERGENCE_FACTOR", "METHODS", "STATUS", "simulate", "methods_for"]
+__all__ = ["DIVERGENCE_FACTOR", "METHODS", "simulate", "methods_for"]

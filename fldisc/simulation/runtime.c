@@ -1,15 +1,14 @@
 /* The closed loops of fldisc.simulation in C.  This file is completed by generated functions
- * (see kernel.py): phi, dphi, factors, law, target, feedback, preceded by common.c (Newton's
- * method for Phi, LU, the state checks); and by the macros
+ * (see kernel.py): phi, dphi, factors, law, target, feedback, preceded by fldisc_kernel.h (the
+ * argument struct fk_loop_args and the status enum fk_status) and common.c (Newton's method for
+ * Phi, LU, the state checks); and by the macros
  * N (states), M (inputs), NF (factors of the singular set), EXPLICIT (1 when the scheme's step
  * is x_{k+1} = target(x_k, u_k); 0 when it is Phi(x_{k+1}) = target(x_k, u_k)), and optionally
  * SPARSE_SOLVE, a generated solver for DPhi that touches only its structural nonzeros.
  *
- * Status codes (shared with kernel.py): 0 done, 1 Newton did not converge, 2 singular Jacobian,
- * 3 non-finite value in Newton, 4 diverged (not finite or over the bound), 5 a factor of the
- * singular set vanished or changed sign, 6 the control is not finite, 7 Newton's root lies in
- * another component of the regular set than the state it started from (a branch jump: the
- * caller retries the step by continuation).
+ * A loop returning FK_OTHER_COMPONENT found Newton's root in another component of the regular
+ * set than the state it started from (a branch jump): the caller retries the step by
+ * continuation.
  */
 /* The start of Newton's method for x_{k+1}: the quadratic extrapolation 3x_k - 3x_{k-1} + x_{k-2}
  * of the last three states once there are three (an O(h^3) prediction), else x_k. */
@@ -26,7 +25,7 @@ static void shift(double *x2, double *x1, const double *x) {
 /* One trajectory of the closed loop u_k = law(x_k) (mu = alpha + beta K Phi), from x_{k0} = xc
  * to step K.  On return xc holds the last good state (or, for status 4/5, the bad state),
  * and the value is the step index of that state. */
-long closed_loop(double *xc, long k0, long K, long every, double h, const double *kv, const double *C,
+static long closed_loop(double *xc, long k0, long K, long every, double h, const double *kv, const double *C,
                  const double *p, const double *signs, double bound, double stol, double *X, double *U,
                  int *status) {
     double x[N], xn[N], u[M], t[N], x1[N], x2[N], z[N], v[M];
@@ -44,7 +43,7 @@ long closed_loop(double *xc, long k0, long K, long every, double h, const double
         } else {
             law(x, kv, p, u);
         }
-        if (!all_finite(u, M)) { memcpy(xc, x, sizeof x); *status = 6; return k; }
+        if (!all_finite(u, M)) { memcpy(xc, x, sizeof x); *status = FK_CONTROL; return k; }
         store_u(U, u, k, ph, every);
         ph = (ph + 1 == every) ? 0 : ph + 1;
         target(x, u, &h, p, t);
@@ -57,21 +56,21 @@ long closed_loop(double *xc, long k0, long K, long every, double h, const double
         if (c) { memcpy(xc, x, sizeof x); *status = c; return k; }
 #endif
         int s = check_state(xn, p, signs, bound, stol);
-        if (s == 5 && !EXPLICIT) { memcpy(xc, x, sizeof x); *status = 7; return k; }
+        if (s == FK_FACTOR && !EXPLICIT) { memcpy(xc, x, sizeof x); *status = FK_OTHER_COMPONENT; return k; }
         if (s) { memcpy(xc, xn, sizeof xn); *status = s; return k + 1; }
         shift(x2, x1, x);
         memcpy(x, xn, sizeof x);
         store_x(X, x, k + 1, ph, K, every);
     }
     memcpy(xc, x, sizeof x);
-    *status = 0;
+    *status = FK_DONE;
     return K;
 }
 
 /* The loop linear in z: z_{k+1} = Mcl z_k, x_{k+1} = Phi^{-1}(z_{k+1}) continued from x_k; the
  * control is the scheme's feedback alpha(y_k) + beta(y_k) v_k, v_k = K z_k, with the base point
  * y_k = x_k (theta = 0) or Phi^{-1}(P z_k + PB v_k).  zc carries z_k in and out. */
-long linear_loop(double *xc, double *zc, long k0, long K, long every, const double *Mcl, const double *kv,
+static long linear_loop(double *xc, double *zc, long k0, long K, long every, const double *Mcl, const double *kv,
                  const double *C, const double *Ah, const double *Bh, int with_base, const double *P,
                  const double *PB, const double *p, const double *signs, double bound, double stol, double *X,
                  double *U, int *status) {
@@ -97,11 +96,11 @@ long linear_loop(double *xc, double *zc, long k0, long K, long every, const doub
                 zeta[i] = s;
             }
             int c = newton_phi(zeta, y, p);
-            if (!c && check_state(y, p, signs, INFINITY, stol) == 5) c = 7;  /* base point elsewhere */
+            if (!c && check_state(y, p, signs, INFINITY, stol) == FK_FACTOR) c = FK_OTHER_COMPONENT;  /* base point elsewhere */
             if (c) { memcpy(xc, x, sizeof x); memcpy(zc, z, sizeof z); *status = c; return k; }
         }
         feedback(y, v, p, u);
-        if (!all_finite(u, M)) { memcpy(xc, x, sizeof x); memcpy(zc, z, sizeof z); *status = 6; return k; }
+        if (!all_finite(u, M)) { memcpy(xc, x, sizeof x); memcpy(zc, z, sizeof z); *status = FK_CONTROL; return k; }
         store_u(U, u, k, ph_k, every);
     advance:
         if (C) {  /* z_{k+1} = A_h z_k + B_h v_k */
@@ -119,7 +118,7 @@ long linear_loop(double *xc, double *zc, long k0, long K, long every, const doub
         if (c && have >= 2) { memcpy(xn, x, sizeof xn); c = newton_phi(zn, xn, p); }
         if (c) { memcpy(xc, x, sizeof x); memcpy(zc, z, sizeof z); *status = c; return k; }
         int s = check_state(xn, p, signs, bound, stol);
-        if (s == 5) { memcpy(xc, x, sizeof x); memcpy(zc, z, sizeof z); *status = 7; return k; }
+        if (s == FK_FACTOR) { memcpy(xc, x, sizeof x); memcpy(zc, z, sizeof z); *status = FK_OTHER_COMPONENT; return k; }
         if (s) { memcpy(xc, xn, sizeof xn); memcpy(zc, zn, sizeof zn); *status = s; return k + 1; }
         shift(x2, x1, x);
         memcpy(x, xn, sizeof x);
@@ -128,46 +127,49 @@ long linear_loop(double *xc, double *zc, long k0, long K, long every, const doub
     }
     memcpy(xc, x, sizeof x);
     memcpy(zc, z, sizeof z);
-    *status = 0;
+    *status = FK_DONE;
     return K;
 }
 
-/* Batches: rows r = 0..R-1, each from its own initial state, into consecutive blocks of X, U. */
-void closed_loop_batch(long R, double *XC, long K, long every, double h, const double *kv, const double *C,
-                       const double *p, const double *signs, const double *bounds, double stol, double *X,
-                       double *U, int *status, long *kend) {
-    long rows = (K + every - 1) / every + 1, urows = (K + every - 1) / every;
-    for (long r = 0; r < R; r++) {
-        double *x = XC + r * N;
-        memcpy(X + r * rows * N, x, sizeof(double) * N);
-        kend[r] = closed_loop(x, 0, K, every, h, kv, C, p, signs + r * NB, bounds[r], stol,
-                              X + r * rows * N, U + r * urows * M, status + r);
+/* Rows r = 0..R-1 of a batch, each from its own state xc[r] at step k0 into its block of
+ * x_out and u_out (see fk_loop_args). Each returns the number of rows that stopped early. */
+long closed_loop_rows(const fk_loop_args *a) {
+    long lx = kept_states(a), failed = 0;
+    for (long r = 0; r < a->rows; r++) {
+        double *x = a->xc + r * N, *X = a->x_out + r * lx * N;
+        int st = FK_DONE;
+        if (a->k0 == 0) memcpy(X, x, sizeof(double) * N);
+        a->kend[r] = closed_loop(x, a->k0, a->steps, a->every, a->h, a->gain, a->offsets, a->params,
+                                 a->signs + r * NB, a->bounds[r], a->stol, X, a->u_out + r * (lx - 1) * M, &st);
+        failed += ((a->status[r] = st) != FK_DONE);
     }
+    return failed;
 }
 
-void linear_loop_batch(long R, double *XC, double *ZC, long K, long every, const double *Mcl, const double *kv,
-                       const double *C, const double *Ah, const double *Bh, int with_base, const double *P,
-                       const double *PB, const double *p, const double *signs, const double *bounds, double stol,
-                       double *X, double *U, int *status, long *kend) {
-    long rows = (K + every - 1) / every + 1, urows = (K + every - 1) / every;
-    for (long r = 0; r < R; r++) {
-        double *x = XC + r * N;
-        memcpy(X + r * rows * N, x, sizeof(double) * N);
-        kend[r] = linear_loop(x, ZC + r * N, 0, K, every, Mcl, kv, C, Ah, Bh, with_base, P, PB, p,
-                              signs + r * NB, bounds[r], stol, X + r * rows * N, U + r * urows * M, status + r);
+long linear_loop_rows(const fk_loop_args *a) {
+    long lx = kept_states(a), failed = 0;
+    for (long r = 0; r < a->rows; r++) {
+        double *x = a->xc + r * N, *X = a->x_out + r * lx * N;
+        int st = FK_DONE;
+        if (a->k0 == 0) memcpy(X, x, sizeof(double) * N);
+        a->kend[r] = linear_loop(x, a->zc + r * N, a->k0, a->steps, a->every, a->closed, a->gain, a->offsets,
+                                 a->ah, a->bh, a->with_base, a->base_p, a->base_pb, a->params, a->signs + r * NB,
+                                 a->bounds[r], a->stol, X, a->u_out + r * (lx - 1) * M, &st);
+        failed += ((a->status[r] = st) != FK_DONE);
     }
+    return failed;
 }
 
-/* Phi^{-1} continued along a sequence of points z (L x N) from x0: rows of Y (used by
+/* Phi^{-1} continued along a sequence of points z (L x N) from x0: rows of y (used by
  * initial_state and by tests). Returns the number of rows solved. */
-long inverse_path(const double *x0, const double *Z, long L, const double *p, double *Y, int *status) {
+long inverse_path(const fk_path_args *a) {
     double y[N];
-    memcpy(y, x0, sizeof y);
-    for (long l = 0; l < L; l++) {
-        int c = newton_phi(Z + l * N, y, p);
-        if (c) { *status = c; return l; }
-        memcpy(Y + l * N, y, sizeof y);
+    memcpy(y, a->x0, sizeof y);
+    for (long l = 0; l < a->length; l++) {
+        int c = newton_phi(a->z + l * N, y, a->params);
+        if (c) { *a->status = c; return *a->solved = l; }
+        memcpy(a->y + l * N, y, sizeof y);
     }
-    *status = 0;
-    return L;
+    *a->status = FK_DONE;
+    return *a->solved = a->length;
 }
