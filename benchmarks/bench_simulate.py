@@ -1,7 +1,8 @@
 """Speed of the closed-loop simulation (fldisc.simulation) and of the explorer's update.
 
-Run:  python benchmarks/bench_simulate.py            (python-control: pip install -e '.[bench]')
+Run:  python benchmarks/bench_simulate.py            (python-control, CasADi: pip install -e '.[bench]')
       python benchmarks/bench_simulate.py --quick    (fewer repeats, fewer first-call systems)
+      python benchmarks/bench_simulate.py --sections 1,2,5   (only those sections)
 
 Prints median wall-clock times, all measured in the same run, after a warm-up that pays for the
 compilation (sympy → generated C, built once and cached on disk):
@@ -14,7 +15,9 @@ compilation (sympy → generated C, built once and cached on disk):
    every state, for the memory);
 3. the first call of simulate per system — building the example, the scheme, compiling and
    running — each in a fresh process with an empty cache of compiled code;
-4. a widget update (re-simulate, error against the cached continuous reference, redraw, PNG).
+4. a widget update (re-simulate, error against the cached continuous reference, redraw, PNG);
+5. building the C kernels of a system (Kernel and DigitalKernel) in a fresh process: with an empty
+   cache, with the libraries cached but not the generated source, and with both cached.
 
 Nothing here is asserted; the numbers go to README.md ("Speed").
 """
@@ -172,10 +175,48 @@ def first_call(name: str, arg: str = "") -> dict:
     return json.loads(out.stdout)
 
 
+BUILD = """
+import sys, time
+import fldisc as fd
+from fldisc.simulation.digital import DigitalKernel
+from fldisc.simulation.kernel import Kernel
+ex = getattr(fd.examples, sys.argv[1])()
+scheme, lin = ex.scheme("lifted forward"), ex.linearization
+lin.singular_set, lin.feedback, lin.jacobian      # the symbolic work simulate does anyway
+t0 = time.perf_counter()
+Kernel(scheme, lin)
+t1 = time.perf_counter()
+DigitalKernel(lin)
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def build_times(name: str) -> dict:
+    """Seconds to build the two kernels of an example in fresh processes: cold (empty cache),
+    "libraries only" (the generated .c sources removed) and warm (both cached)."""
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "FLDISC_CACHE": cache}
+
+        def run():
+            res = subprocess.run([sys.executable, "-c", BUILD, name], capture_output=True, text=True, env=env,
+                                 check=True)
+            return tuple(map(float, res.stdout.split()))
+        out["cold"] = run()
+        for c_file in os.listdir(cache):
+            if c_file.endswith(".c"):
+                os.remove(os.path.join(cache, c_file))
+        out["libraries only"] = run()
+        out["warm"] = run()
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer repeats")
+    ap.add_argument("--sections", default="1,2,3,4,5", help="the sections to run, e.g. 1,2")
     args = ap.parse_args()
+    sections = {int(x) for x in args.sections.split(",")}
     rep = 5 if args.quick else 21
     rep_slow = 2 if args.quick else 5
     rep_batch = 1 if args.quick else 3
@@ -189,6 +230,21 @@ def main():
           f"Python {platform.python_version()}, numpy {np.__version__}, sympy {sp.__version__}")
     print(f"load average at start: {os.getloadavg()[0]:.2f}")
 
+    if 1 in sections or 2 in sections:
+        single_and_batch(ex, lifted, h, T, K, law, rep, rep_slow, rep_batch, sections)
+    if 3 in sections:
+        first_calls(args.quick)
+    if 4 in sections:
+        widget_updates(ex)
+    if 5 in sections:
+        print("\n5. Building the kernels (fresh process; Kernel of the lifted forward scheme, DigitalKernel)")
+        for name in ("paper_example", "pvtol"):
+            for state, (t_loop, t_digital) in build_times(name).items():
+                print(f"   {name:14s} {state:15s} Kernel {t_loop:6.3f} s   DigitalKernel {t_digital:6.3f} s")
+    print(f"\nload average at end: {os.getloadavg()[0]:.2f}")
+
+
+def single_and_batch(ex, lifted, h, T, K, law, rep, rep_slow, rep_batch, sections):
     ref_traj = fd.simulate(lifted, ex.x0, law, T=T)
     rows = []
     t_def = median_time(lambda: fd.simulate(lifted, ex.x0, law, T=T), rep)
@@ -222,6 +278,9 @@ def main():
     for name, t, note in rows:
         print(f"   {name:52s} {t * 1e3:8.2f} ms {t / t_def:7.1f}x   {note}")
     print(f"   target: ≤ 1.0 ms on the default path: {'met' if t_def <= 1e-3 else 'NOT met'} ({t_def * 1e3:.2f} ms)")
+    jit = [t for name, t, _ in rows if name.startswith("CasADi, jit")]
+    if jit:
+        print(f"   fd.simulate / CasADi jit: {t_def / jit[0]:.2f} (goal ≤ 1)")
 
     rng = np.random.default_rng(0)
     X0 = ex.x0 + 0.05 * rng.standard_normal((10_000, 5))
@@ -242,14 +301,17 @@ def main():
     for label, (_, many) in (peers or {}).items():
         t_peer = median_time(lambda: many(X0), rep_batch)
         check = np.max(np.abs(many(X0) - finals))
-        print(f"   {label + ', map(thread, 2)':34s} {t_peer:6.2f} s  (max |Δξ_K| vs fldisc {check:.1e})")
+        print(f"   {label + ', map(thread, 2)':34s} {t_peer:6.2f} s  (max |Δξ_K| vs fldisc {check:.1e}); "
+              f"fd.simulate / this: {t_batch['linear'] / t_peer:.2f}" + (" (goal ≤ 0.5)" if "jit" in label else ""))
     del full
 
+
+def first_calls(quick):
     print("\n3. First call of simulate per system (fresh process, empty cache of compiled code; lifted forward "
           "scheme, default T)")
     print(f"   {'system':24s} {'n':>3s} {'example':>9s} {'simulate':>9s} {'total':>8s}")
     systems = [(n, "") for n, make in fd.examples.GALLERY.items() if make().is_linearizable and n != "curved chain"]
-    systems += [("curved chain", str(n)) for n in ((4, 10) if args.quick else range(2, 11))]
+    systems += [("curved chain", str(n)) for n in ((4, 10) if quick else range(2, 11))]
     worst = 0.0
     for name, arg in systems:
         r = first_call(name, arg)
@@ -258,6 +320,8 @@ def main():
         print(f"   {label:24s} {r['n']:3d} {r['example']:8.2f}s {r['simulate']:8.2f}s {r['total']:7.2f}s")
     print(f"   target: ≤ 2 s for every system: {'met' if worst <= 2 else 'NOT met'} (worst {worst:.2f} s)")
 
+
+def widget_updates(ex):
     E = fd.widgets.explorer(ex)
     E.render(E.update())
     for s in fd.widgets.SCHEMES:
@@ -277,7 +341,6 @@ def main():
     print(f"\n4. A widget update (simulate, error, redraw, PNG), {len(moves)} slider moves: median {med * 1e3:.0f} ms")
     for kind, ts in by_kind.items():
         print(f"   {kind:24s} median {statistics.median(ts) * 1e3:6.0f} ms  over {len(ts)}")
-    print(f"\nload average at end: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":

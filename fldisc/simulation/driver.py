@@ -163,16 +163,7 @@ def run_compiled(ctx: LoopContext, kernel, kind: str, fields: dict, X0, step, *,
         return kernel.arguments(kind, xc=XC[a:b], x_out=X[a:b], u_out=U[a:b], k0=k0, signs=ctx.signs[a:b],
                                 bounds=ctx.bound[a:b], zc=None if zc is None else zc[a:b], **fields)
 
-    workers = max(1, min(os.cpu_count() or 1, N // ROWS_PER_WORKER))
-    cuts = np.linspace(0, N, workers + 1).astype(int)
-    chunks = [rows(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
-    if workers == 1:
-        kernel.run(chunks[0])
-    else:
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(kernel.run, chunks))
-    status = np.concatenate([c.arrays["status"] for c in chunks])
-    kend = np.concatenate([c.arrays["kend"] for c in chunks])
+    status, kend = _run_rows(kernel, rows, N)
 
     def resume(r, k0):
         if zc is not None:
@@ -188,6 +179,22 @@ def run_compiled(ctx: LoopContext, kernel, kind: str, fields: dict, X0, step, *,
         if fail is not None:
             failures.append(fail)
     return X, U, failures
+
+
+def _run_rows(kernel, rows, N):
+    """Every row in C, split into one chunk per worker thread for a large batch; returns the
+    status and the step reached of each row."""
+    workers = max(1, min(os.cpu_count() or 1, N // ROWS_PER_WORKER))
+    if workers == 1:
+        args = rows(0, N)
+        kernel.run(args)
+        return args.arrays["status"], args.arrays["kend"]
+    cuts = np.linspace(0, N, workers + 1).astype(int)
+    chunks = [rows(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+    with ThreadPoolExecutor(workers) as pool:
+        list(pool.map(kernel.run, chunks))
+    return (np.concatenate([c.arrays["status"] for c in chunks]),
+            np.concatenate([c.arrays["kend"] for c in chunks]))
 
 
 def resume_row(ctx, step, resume, xc, k, status, X, U, r, fallback=True):
