@@ -47,7 +47,8 @@ CHECKED_MODULES = (
     "fldisc._params", "fldisc.schemes.base", "fldisc.schemes.discrete", "fldisc.schemes.fl", "fldisc.numeric",
     "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws", "fldisc.simulation.gains", "fldisc.simulation.tracking",
     "fldisc.simulation.loops", "fldisc.simulation.references", "fldisc.simulation.stability",
-    "fldisc.simulation.trajectory", "fldisc.simulation.kernel", "fldisc.examples",
+    "fldisc.simulation.trajectory", "fldisc.simulation.kernel", "fldisc.simulation.cabi",
+    "fldisc.simulation.driver", "fldisc.simulation.digital", "fldisc.examples",
     "fldisc.examples._base", "fldisc.examples.paper", "fldisc.examples.vehicles",
     "fldisc.examples.robots", "fldisc.examples.process", "fldisc.flatness", "fldisc.schemes.standalone",
 )

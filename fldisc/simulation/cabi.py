@@ -31,6 +31,18 @@ F64 = np.dtype(np.float64)
 class Status(enum.IntEnum):
     """Why a C loop stopped at a step (``fk_status`` of ``fldisc_kernel.h``).
 
+    Parameters
+    ----------
+    value : int
+        The C status code.
+
+    Attributes
+    ----------
+    name : str
+        The enumerator's name without its ``FK_`` prefix.
+    meaning : str
+        What it says, in words.
+
     Examples
     --------
     >>> from fldisc.simulation.cabi import Status
@@ -70,8 +82,29 @@ BAD_STATE = frozenset({Status.DIVERGED, Status.FACTOR})
 
 @dataclass(frozen=True)
 class ArrayField:
-    """An array argument: its dtype, its shape in the call's dimensions, whether C writes it
-    (``output``) and whether it may be NULL (``optional``)."""
+    """An array argument of a C entry point.
+
+    Parameters
+    ----------
+    dtype : numpy.dtype
+    shape : tuple of str
+        Its shape in the call's dimensions (N, M, NB, R, K, L, "L-1", P, "1").
+    output : bool, optional
+        Whether C writes it (then it must be writeable).
+    optional : bool, optional
+        Whether it may be NULL (None).
+
+    Attributes
+    ----------
+    dtype, shape, output, optional
+        As given.
+
+    Examples
+    --------
+    >>> from fldisc.simulation.cabi import LOOP_FIELDS
+    >>> dict(LOOP_FIELDS)["x_out"]
+    ArrayField(dtype=dtype('float64'), shape=('R', 'L', 'N'), output=True, optional=False)
+    """
 
     dtype: np.dtype
     shape: tuple[str, ...]
@@ -118,21 +151,72 @@ def _ctypes_fields(spec):
 
 class LoopArgs(ctypes.Structure):
     """``fk_loop_args``: the arguments of ``closed_loop_rows``, ``linear_loop_rows`` and
-    ``digital_loop_rows``."""
+    ``digital_loop_rows``.
+
+    Made by :func:`fill`, which checks every array.
+
+    Attributes
+    ----------
+    SPEC : tuple
+        The fields, in order (:data:`LOOP_FIELDS`): a ctypes scalar type, or an :class:`ArrayField`
+        (a ``c_void_p`` holding the array's address).
+    arrays : dict
+        The arrays of a filled struct (kept alive with it).
+
+    Examples
+    --------
+    >>> from fldisc.simulation.cabi import LoopArgs
+    >>> LoopArgs._fields_[0][0]
+    'rows'
+    """
 
     _fields_ = _ctypes_fields(LOOP_FIELDS)
     SPEC = LOOP_FIELDS
 
 
 class PathArgs(ctypes.Structure):
-    """``fk_path_args``: the arguments of ``inverse_path``."""
+    """``fk_path_args``: the arguments of ``inverse_path``.
+
+    Made by :func:`fill`, which checks every array.
+
+    Attributes
+    ----------
+    SPEC : tuple
+        The fields, in order (:data:`PATH_FIELDS`): a ctypes scalar type, or an :class:`ArrayField`
+        (a ``c_void_p`` holding the array's address).
+    arrays : dict
+        The arrays of a filled struct (kept alive with it).
+
+    Examples
+    --------
+    >>> from fldisc.simulation.cabi import PathArgs
+    >>> PathArgs._fields_[0][0]
+    'length'
+    """
 
     _fields_ = _ctypes_fields(PATH_FIELDS)
     SPEC = PATH_FIELDS
 
 
 class StepArgs(ctypes.Structure):
-    """``fk_step_args``: the arguments of ``digital_step``."""
+    """``fk_step_args``: the arguments of ``digital_step``.
+
+    Made by :func:`fill`, which checks every array.
+
+    Attributes
+    ----------
+    SPEC : tuple
+        The fields, in order (:data:`STEP_FIELDS`): a ctypes scalar type, or an :class:`ArrayField`
+        (a ``c_void_p`` holding the array's address).
+    arrays : dict
+        The arrays of a filled struct (kept alive with it).
+
+    Examples
+    --------
+    >>> from fldisc.simulation.cabi import StepArgs
+    >>> StepArgs._fields_[0][0]
+    'substeps'
+    """
 
     _fields_ = _ctypes_fields(STEP_FIELDS)
     SPEC = STEP_FIELDS

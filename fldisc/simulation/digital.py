@@ -83,7 +83,24 @@ def tableau() -> tuple[np.ndarray, np.ndarray]:
 
 
 def substeps_for(h: float, max_substep: float = MAX_SUBSTEP) -> int:
-    """⌈h / max_substep⌉: the number of integrator substeps in a held step of length h."""
+    """⌈h / max_substep⌉: the number of integrator substeps in a held step of length h.
+
+    Parameters
+    ----------
+    h : float
+    max_substep : float, optional
+        Default :data:`MAX_SUBSTEP`.
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> from fldisc.simulation.digital import substeps_for
+    >>> substeps_for(0.05), substeps_for(0.01), substeps_for(0.001)
+    (5, 1, 1)
+    """
     return max(1, int(math.ceil(h / max_substep - 1e-9)))
 
 
@@ -186,6 +203,11 @@ class DigitalKernel(LoopLibrary):
     ----------
     lin : Linearization
 
+    Attributes
+    ----------
+    n, m, nd, nb, lib
+        As for :class:`~fldisc.simulation.kernel.Kernel`.
+
     Raises
     ------
     CompilerUnavailable, CompilationError
@@ -260,6 +282,14 @@ class DigitalKernel(LoopLibrary):
         -------
         numpy.ndarray
             ξ_{k+1}; not finite where the plant's flow is not.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> ex = fd.examples.paper_example()
+        >>> kernel = kernel_of(ex.linearization)
+        >>> kernel.step(ex.x0, [0.0, 0.0], 0.1, 10, ()).shape
+        (5,)
         """
         fields = dict(substeps=int(sub), h=float(h), x=np.ascontiguousarray(xi, dtype=float),
                       mu=np.ascontiguousarray(mu, dtype=float), params=param_array(params),
@@ -389,7 +419,30 @@ def _one_step_args(system, xi, mu, h, params, owner):
 class DigitalContext(LoopContext):
     """The loop context of the digital loop: the plant, the integrator's substeps, whether the
     feedback acts at a base point (with Φ(y_k) = P z_k + PB v_k, ``base_parts`` = (P, PB)) and
-    whether C's failed steps are taken in Python (``fallback``)."""
+    whether C's failed steps are taken in Python (``fallback``).
+
+    Parameters
+    ----------
+    plant : Plant
+    sub : int
+    base : bool
+    base_parts : tuple of numpy.ndarray
+    fallback : bool
+        The fields of :class:`~fldisc.simulation.driver.LoopContext` come first.
+
+    Attributes
+    ----------
+    plant, sub, base, base_parts, fallback
+        As given.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.paper_example()
+    >>> run = fd.simulation.digital_loop(ex.scheme("euler"), ex.x0, ex.controller, T=0.1, substeps=3)
+    >>> run.method
+    'digital, compiled'
+    """
 
     plant: Plant = None
     sub: int = 1
@@ -426,7 +479,7 @@ def _python_step(ctx: DigitalContext, k: int, xi: np.ndarray, r: int):
             mu = None
         return None, mu, domain_failure(ctx.name, k, ctx.t[k], xi, ctx.row(r),
                                         f"the controller has no value at ξ_k ({exc})", k)
-    xn = _step_python(ctx.plant, xi, mu, ctx.h, ctx.sub, ctx.pv)
+    xn = _step_python(ctx.plant, xi, mu, ctx.h, ctx.sub, ctx.values)
     return xn, mu, state_check(ctx, k + 1, xn, r)
 
 
@@ -441,7 +494,7 @@ def _run_c(ctx: DigitalContext, X0):
     fields = dict(steps=ctx.K, every=ctx.stride, h=ctx.h, substeps=ctx.sub,
                   gain=np.ascontiguousarray(law.K, dtype=float),
                   offsets=None if law.offsets is None else np.ascontiguousarray(law.offsets, dtype=float),
-                  with_base=ctx.base, base_p=P, base_pb=PB, params=param_array(ctx.pv))
+                  with_base=ctx.base, base_p=P, base_pb=PB, params=param_array(ctx.values))
     return run_compiled(ctx, kernel_of(ctx.lin), "digital", fields, X0, _python_step, fallback=ctx.fallback)
 
 

@@ -34,8 +34,46 @@ ROWS_PER_WORKER = 512
 @dataclass
 class LoopContext:
     """What every step of a run needs: the scheme, the law, the linearization whose singular
-    set is watched, the grid, the parameter values, the signs of the factors at each row's ξ_0,
-    the divergence bounds and the storage stride; ``label`` names the loop in messages."""
+    set is watched, the grid, the signs of the factors at each row's ξ_0, the divergence bounds
+    and the storage stride; the numeric sides of the scheme (``step_num``, bound to the
+    parameter values and the step) and of the linearization (``num``, or None); ``label``
+    names the loop in messages.
+
+    Parameters
+    ----------
+    dsys : DiscreteSystem
+    law : Law
+    lin : Linearization or None
+    h : float
+    K : int
+        The number of steps.
+    t : numpy.ndarray, (K + 1,)
+        The grid.
+    signs : numpy.ndarray, (N, f)
+        The signs of the singular-set factors at each row's ξ_0.
+    bound : numpy.ndarray, (N,)
+        The divergence bound of each row.
+    stride : int
+        The storage stride.
+    step_num : SchemeNumeric
+    num : LinearizationNumeric, optional
+    label : str, optional
+
+    Attributes
+    ----------
+    dsys, law, lin, h, K, t, signs, bound, stride, step_num, num, label
+        As given.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> ctx.K, ctx.values, ctx.name, single
+    (10, ParameterValues(), 'Euler scheme of Example 1 extended by one integrator on u2', True)
+    """
 
     dsys: object
     law: Law
@@ -43,11 +81,17 @@ class LoopContext:
     h: float
     K: int
     t: np.ndarray
-    pv: tuple
     signs: np.ndarray
     bound: np.ndarray
     stride: int
+    step_num: object
+    num: object = None
     label: str = ""
+
+    @property
+    def values(self):
+        """The parameter values (a named tuple in the order of the system's parameters)."""
+        return self.step_num.values
 
     @property
     def name(self) -> str:
@@ -55,16 +99,76 @@ class LoopContext:
         return self.label or self.dsys.name
 
     def row(self, r):
-        """The row index a failure reports (None for a single trajectory)."""
+        """The row index a failure reports (None for a single trajectory).
+
+        Parameters
+        ----------
+        r : int
+
+        Returns
+        -------
+        int or None
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> from fldisc.simulation.driver import open_run
+        >>> ex = fd.examples.paper_example()
+        >>> ctx = open_run("demo", ex.scheme("euler"), [ex.x0, ex.x0], ex.controller, None, 0.1,
+        ...                "auto", ("auto",), "raise", 1e6, None, "all")[0]
+        >>> ctx.row(1)
+        1
+        """
         return None if len(self.bound) == 1 else int(r)
 
     def arrays(self, N):
-        """(X, U) of N rows, filled with NaN: (N, L, n) and (N, L − 1, m)."""
+        """(X, U) of N rows, filled with NaN: (N, L, n) and (N, L − 1, m).
+
+        Parameters
+        ----------
+        N : int
+
+        Returns
+        -------
+        X, U : numpy.ndarray
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> from fldisc.simulation.driver import open_run
+        >>> ex = fd.examples.paper_example()
+        >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+        ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+        >>> [a.shape for a in ctx.arrays(3)]
+        [(3, 11, 5), (3, 10, 2)]
+        """
         L = len(kept_steps(self.K, self.stride))
         return np.full((N, L, self.dsys.n), np.nan), np.full((N, L - 1, self.dsys.m), np.nan)
 
     def store(self, X, U, k, x=None, u=None):
-        """Store x_k and/or u_k of one row (X: (L, n), U: (L−1, m)) where the stride keeps them."""
+        """Store x_k and/or u_k of one row (X: (L, n), U: (L−1, m)) where the stride keeps them.
+
+        Parameters
+        ----------
+        X, U : numpy.ndarray
+            One row's kept states and controls.
+        k : int
+            The step.
+        x, u : numpy.ndarray, optional
+            ξ_k and μ_k.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> from fldisc.simulation.driver import open_run
+        >>> ex = fd.examples.paper_example()
+        >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+        ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+        >>> X, U = ctx.arrays(1)
+        >>> ctx.store(X[0], U[0], 10, x=ex.x0)
+        >>> X[0, -1].tolist() == ex.x0.tolist()
+        True
+        """
         s, K = self.stride, self.K
         if x is not None:
             if k % s == 0:
@@ -79,7 +183,42 @@ def open_run(owner, dsys, x0, controller, h, T, method, methods, on_failure, bou
     """The checked opening of a loop: (context, initial states (N, n), single?).
 
     Checks the options, the grid, the initial states (finite, in the declared domain, regular),
-    resolves the controller (with its tracking offsets) and its parameter values.
+    resolves the controller (with its tracking offsets) and its parameter values, and binds the
+    numeric sides of the scheme and the linearization to them.
+
+    Parameters
+    ----------
+    owner : str
+        The loop's name in messages ("simulate", "digital_loop").
+    dsys : DiscreteSystem
+    x0, controller, h, T, method, on_failure, bound_factor, params, keep
+        As for :func:`~fldisc.simulation.simulate`.
+    methods : tuple of str
+        The loop's methods.
+
+    Returns
+    -------
+    ctx : LoopContext
+    X0 : numpy.ndarray, (N, n)
+    single : bool
+        Whether x0 was one state.
+
+    Raises
+    ------
+    InvalidInputError, StepSizeError, HorizonError, DimensionError, NonFiniteError, ParameterError
+        Bad input, naming the value.
+    SingularPointError, DomainError
+        An initial state on the singular set or outside the domain.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> X0.shape, ctx.t[-1]
+    ((1, 5), np.float64(0.1))
     """
     run_options(owner, method, methods, on_failure, bound_factor)
     hv, K, t = step_and_horizon(dsys, h, T, owner)
@@ -89,30 +228,54 @@ def open_run(owner, dsys, x0, controller, h, T, method, methods, on_failure, bou
     law = resolve(dsys, controller, owner)
     if law.tracking is not None:
         law = replace(law, offsets=law.tracking.offsets(law.lin, t[:-1], dsys, hv))
-    pv = loop_params(dsys.system, law, params, owner)
+    values = dict(zip(dsys.system.params, loop_params(dsys.system, law, params, owner)))
     lin = law.lin if law.lin is not None else getattr(dsys, "linearization", None)
-    signs = check_initial(dsys.system, lin, X0, pv, owner)
+    step_num = dsys.numeric(values, hv)
+    signs = check_initial(dsys.system, lin, X0, step_num.values, owner)
     bound = bound_factor * np.maximum(1.0, np.max(np.abs(X0), axis=1))
-    ctx = LoopContext(dsys, law, lin, hv, K, t, pv, signs, bound, stride_of(keep, K))
+    ctx = LoopContext(dsys, law, lin, hv, K, t, signs, bound, stride_of(keep, K), step_num,
+                      None if lin is None else lin.numeric(values))
     return ctx, X0, single
 
 
 def state_check(ctx: LoopContext, k: int, xi, r: int):
-    """Divergence, declared-domain and singular-set check of the state ξ_k of row r (a Failure
-    or None)."""
+    """Divergence, declared-domain and singular-set check of the state ξ_k of row r.
+
+    Parameters
+    ----------
+    ctx : LoopContext
+    k : int
+    xi : array-like, (n,)
+    r : int
+
+    Returns
+    -------
+    Failure or None
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> state_check(ctx, 1, ex.x0, 0) is None
+    True
+    >>> state_check(ctx, 1, 1e7 * ex.x0, 0).kind
+    'diverged'
+    """
     xi = np.asarray(xi, dtype=float)
     if not np.all(np.isfinite(xi)) or np.max(np.abs(xi)) > ctx.bound[r]:
         return divergence_failure(ctx.name, k, ctx.t[k], xi, ctx.bound[r], ctx.row(r))
-    left = ctx.dsys.system.domain_message(xi, ctx.pv)
+    left = ctx.dsys.system.domain_message(xi, ctx.values)
     if left is not None:
         return domain_failure(ctx.name, k, ctx.t[k], xi, ctx.row(r),
                               f"the state left the declared domain of {ctx.dsys.system.name}: {left}", k - 1)
-    lin = ctx.lin
-    if lin is not None and ctx.signs.shape[1]:
+    if ctx.num is not None and ctx.signs.shape[1]:
         with np.errstate(all="ignore"):
-            S = lin._factors_batch(xi[None, :], ctx.pv)[0]
+            S = ctx.num.factors(xi[None, :])[0]
         tol = SINGULAR_TOL * (1.0 + float(np.max(np.abs(xi))))
-        for j, f in enumerate(lin.singular_set):
+        for j, f in enumerate(ctx.lin.singular_set):
             if not S[j] * ctx.signs[r, j] > tol:
                 what = "vanishes" if abs(S[j]) <= tol else "changed sign"
                 return domain_failure(ctx.name, k, ctx.t[k], xi, ctx.row(r),
@@ -121,8 +284,32 @@ def state_check(ctx: LoopContext, k: int, xi, r: int):
 
 
 def run_python(ctx: LoopContext, X0, step):
-    """Every row in Python: ``step(ctx, k, ξ_k, r)`` → (ξ_{k+1} or None, μ_k or None, Failure or
-    None). Returns (X, U, failures)."""
+    """Every row in Python.
+
+    Parameters
+    ----------
+    ctx : LoopContext
+    X0 : numpy.ndarray, (N, n)
+    step : callable
+        ``step(ctx, k, ξ_k, r)`` → (ξ_{k+1} or None, μ_k or None, Failure or None).
+
+    Returns
+    -------
+    X, U : numpy.ndarray
+    failures : list of Failure
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> from fldisc.simulation.loops import honest_step
+    >>> X, U, failures = run_python(ctx, X0, honest_step)
+    >>> X.shape, failures
+    ((1, 11, 5), [])
+    """
     X, U = ctx.arrays(len(X0))
     failures = []
     for r in range(len(X0)):
@@ -133,8 +320,38 @@ def run_python(ctx: LoopContext, X0, step):
 
 
 def python_from(ctx, step, xi, k0, X, U, r, until=None):
-    """Row r from step k0 in Python, to the end or (with ``until``) to step ``until``; returns a
-    Failure or None, and leaves the last state in ``xi``."""
+    """Row r from step k0 in Python, to the end or (with ``until``) to step ``until``.
+
+    Parameters
+    ----------
+    ctx : LoopContext
+    step : callable
+        As for :func:`run_python`.
+    xi : numpy.ndarray, (n,)
+        ξ_k0; on return the last state reached.
+    k0 : int
+    X, U : numpy.ndarray
+        The row's kept states and controls.
+    r : int
+    until : int, optional
+
+    Returns
+    -------
+    Failure or None
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> from fldisc.simulation.loops import honest_step
+    >>> X, U = ctx.arrays(1)
+    >>> xi = ex.x0.copy()
+    >>> python_from(ctx, honest_step, xi, 0, X[0], U[0], 0, until=3), bool((xi == X[0, 3]).all())
+    (None, True)
+    """
     if k0 == 0:
         ctx.store(X, U, 0, x=xi)
     for k in range(k0, ctx.K if until is None else until):
@@ -151,9 +368,46 @@ def python_from(ctx, step, xi, k0, X, U, r, until=None):
 def run_compiled(ctx: LoopContext, kernel, kind: str, fields: dict, X0, step, *, zc=None, phi=None,
                  fallback: bool = True):
     """Every row in C (the loop ``kind`` of ``kernel``, a batch split over the cores), then
-    :func:`resume_row` for each row C stopped. ``fields`` are the loop's arguments shared by
-    all rows (see :class:`~fldisc.simulation.cabi.LoopArgs`); ``zc`` the z_0 of each row and
-    ``phi`` (x ↦ Φ(x)) for a loop that carries z. Returns (X, U, failures)."""
+    :func:`resume_row` for each row C stopped.
+
+    Parameters
+    ----------
+    ctx : LoopContext
+    kernel : LoopLibrary
+    kind : str
+        A loop of ``kernel``.
+    fields : dict
+        The loop's arguments shared by all rows (see :class:`~fldisc.simulation.cabi.LoopArgs`).
+    X0 : numpy.ndarray, (N, n)
+    step : callable
+        The loop's Python step (as for :func:`run_python`).
+    zc : numpy.ndarray, (N, n), optional
+        z_0 of each row, for a loop that carries z.
+    phi : callable, optional
+        x ↦ Φ(x), with ``zc``.
+    fallback : bool, optional
+        Whether steps C cannot take are taken in Python (default True).
+
+    Returns
+    -------
+    X, U : numpy.ndarray
+    failures : list of Failure
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> from fldisc.simulation.loops import honest_step, kernel_for
+    >>> ex = fd.examples.paper_example()
+    >>> scheme = ex.scheme("lifted forward")
+    >>> ctx, X0, _ = open_run("demo", scheme, ex.x0, ex.controller, None, 0.1, "auto", ("auto",),
+    ...                       "raise", 1e6, None, "all")
+    >>> fields = dict(steps=ctx.K, every=1, h=ctx.h, gain=ex.controller.gain, params=np.zeros(1))
+    >>> X, U, failures = run_compiled(ctx, kernel_for(scheme, ex.linearization), "compiled", fields,
+    ...                               X0, honest_step)
+    >>> bool(np.allclose(X[0], fd.simulate(scheme, ex.x0, ex.controller, T=0.1, method="step").x))
+    True
+    """
     N = len(X0)
     X, U = ctx.arrays(N)
     XC = np.array(X0, dtype=float, order="C")
@@ -201,7 +455,41 @@ def resume_row(ctx, step, resume, xc, k, status, X, U, r, fallback=True):
     """Row r after C stopped at step k with ``status``: a bad state (diverged, a factor) is named
     by :func:`state_check` (and, if the check accepts it, C goes on); a step C could not take
     is taken by ``step`` in Python (a failure of the controller without ``fallback``), then C
-    goes on from the next step (``resume(k0)`` → (k, status)). Returns a Failure or None."""
+    goes on from the next step.
+
+    Parameters
+    ----------
+    ctx : LoopContext
+    step : callable
+        The loop's Python step (as for :func:`run_python`).
+    resume : callable
+        ``resume(k0)`` runs the row in C from step k0 → (k, Status).
+    xc : numpy.ndarray, (n,)
+        The state C stopped at (or before); updated in place.
+    k : int
+    status : Status
+    X, U : numpy.ndarray
+        The row's kept states and controls.
+    r : int
+    fallback : bool, optional
+
+    Returns
+    -------
+    Failure or None
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> from fldisc.simulation.cabi import Status
+    >>> from fldisc.simulation.loops import honest_step
+    >>> X, U = ctx.arrays(1)
+    >>> resume_row(ctx, honest_step, None, 1e7 * ex.x0, 4, Status.DIVERGED, X[0], U[0], 0).kind
+    'diverged'
+    """
     while status != Status.DONE:
         if status in BAD_STATE:
             fail = state_check(ctx, k, xc, r)
@@ -225,7 +513,41 @@ def resume_row(ctx, step, resume, xc, k, status, X, U, r, fallback=True):
 
 def finish(ctx: LoopContext, X, U, failures, single, method, on_failure) -> Trajectory:
     """The trajectory of a run (NaN after each failed row's last good state), or its first
-    failure raised (``on_failure="raise"``) with the trajectory as ``.partial``."""
+    failure raised (``on_failure="raise"``) with the trajectory as ``.partial``.
+
+    Parameters
+    ----------
+    ctx : LoopContext
+    X, U : numpy.ndarray
+        (N, L, n) and (N, L − 1, m).
+    failures : list of Failure
+    single : bool
+        Whether to return one trajectory (row 0).
+    method : str
+        The method's name on the trajectory.
+    on_failure : {"raise", "return"}
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    DivergenceError, LeftDomainError
+        The first failure, with ``on_failure="raise"``.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.simulation.driver import open_run
+    >>> ex = fd.examples.paper_example()
+    >>> ctx, X0, single = open_run("demo", ex.scheme("euler"), ex.x0, ex.controller, None, 0.1,
+    ...                            "auto", ("auto",), "raise", 1e6, None, "all")
+    >>> from fldisc.simulation.loops import honest_step
+    >>> traj = finish(ctx, *run_python(ctx, X0, honest_step), True, "step", "raise")
+    >>> traj.x.shape, traj.method
+    ((11, 5), 'step')
+    """
     failures = sorted(failures, key=lambda f: (f.k, -1 if f.row is None else f.row))
     steps = kept_steps(ctx.K, ctx.stride)
     t = ctx.t[steps]
@@ -237,9 +559,9 @@ def finish(ctx: LoopContext, X, U, failures, single, method, on_failure) -> Traj
     if single:
         keep = int(np.sum(steps <= failures[0].last_good)) if failures else len(steps)
         traj = Trajectory(t[:keep], X[0, :keep], U[0, :max(keep - 1, 0)], ctx.h, label, method,
-                          tuple(failures), ctx.pv, ctx.stride)
+                          tuple(failures), tuple(ctx.values), ctx.stride)
     else:
-        traj = Trajectory(t, X, U, ctx.h, label, method, tuple(failures), ctx.pv, ctx.stride)
+        traj = Trajectory(t, X, U, ctx.h, label, method, tuple(failures), tuple(ctx.values), ctx.stride)
     if failures and on_failure == "raise":
         err = failures[0].error()
         err.partial = traj

@@ -63,49 +63,46 @@ def honest_control(ctx: LoopContext, xi: np.ndarray, r: int, k: int):
         if mu.shape != (dsys.m,):
             raise DimensionError(f"simulate: the controller returned shape {mu.shape}, expected ({dsys.m},)")
         return mu, None
-    lin = law.lin
-    lin._check_regular(xi, ctx.pv)
+    num = ctx.num
+    num.check_regular(xi)
     if not uses_scheme_feedback(dsys, law):
         if law.offsets is None:
-            return lin._gain_law(xi, law.kv, ctx.pv)[:, 0], None
-        return lin._feedback_fun(xi, law_input(ctx, lin._phi(xi, ctx.pv), k), ctx.pv)[:, 0], None
-    z = lin._phi(xi, ctx.pv)
+            return num.gain_law(xi, law.kv), None
+        return num.feedback(xi, law_input(ctx, num.phi(xi), k)), None
+    z = num.phi(xi)
     v = law_input(ctx, z, k)
-    zeta = dsys._base_z(z, v, (ctx.h,))[:, 0]
-    y = preimage_in_component(ctx, lin, zeta, xi, r)
-    lin._check_regular(y, ctx.pv)
-    return lin._feedback_fun(y, v, ctx.pv)[:, 0], y
+    y = preimage_in_component(ctx, ctx.step_num.base_z(z, v), xi, r)
+    num.check_regular(y)
+    return num.feedback(y, v), y
 
 
-def preimage_in_component(ctx: LoopContext, lin, z, near, r) -> np.ndarray:
+def preimage_in_component(ctx: LoopContext, z, near, r) -> np.ndarray:
     """Φ⁻¹(z) in the component of the regular set that contains ξ_0 of row r: Newton from
     ``near`` (for small steps, the branch continued from it); else the closed-form branch (where
     there is a cheap one) that lands in that component nearest to ``near``, polished by Newton;
     else Newton damped and kept inside the component. ConvergenceError when none is found."""
+    num = ctx.num
     inside = lambda y: _same_component(ctx, y[None, :], r)  # noqa: E731
     try:
-        y = lin._inverse(z, near, ctx.pv)
+        y = num.inverse(z, near)
         if inside(y):
             return y
     except (ConvergenceError, SingularPointError):
         pass
-    with np.errstate(all="ignore"):
-        cands = [f(z, ctx.pv)[:, 0] for f in lin._branch_funs]
-    cands = [c for c in cands if np.all(np.isfinite(c)) and inside(c)]
+    cands = [c for c in num.branch_candidates(z) if np.all(np.isfinite(c)) and inside(c)]
     for c in sorted(cands, key=lambda c: float(np.max(np.abs(c - near)))):
         try:
-            y = lin._inverse(z, c, ctx.pv, admissible=inside)
-            return y
+            return num.inverse(z, c, admissible=inside)
         except (ConvergenceError, SingularPointError):
             continue
-    return lin._inverse(z, near, ctx.pv, admissible=inside)
+    return num.inverse(z, near, admissible=inside)
 
 
 def _same_component(ctx: LoopContext, pts: np.ndarray, r: int) -> bool:
-    if ctx.lin is None or not ctx.signs.shape[1]:
+    if ctx.num is None or not ctx.signs.shape[1]:
         return True
     with np.errstate(all="ignore"):
-        S = ctx.lin._factors_batch(pts, ctx.pv)[:, :ctx.signs.shape[1]]
+        S = ctx.num.factors(pts)[:, :ctx.signs.shape[1]]
     return bool(np.all(S * ctx.signs[r][None, :] > 0))
 
 
@@ -136,12 +133,11 @@ def _implicit_step(ctx: LoopContext, xi, mu, base, r, k):
     for start, admissible in tries:
         try:
             if isinstance(start, str):
-                lin = law.lin
                 Ah, Bh = dsys.linear_matrices(ctx.h)
-                z = lin._phi(xi, ctx.pv)
-                pred = preimage_in_component(ctx, lin, Ah @ z + Bh @ law_input(ctx, z, k), xi, r)
+                z = ctx.num.phi(xi)
+                pred = preimage_in_component(ctx, Ah @ z + Bh @ law_input(ctx, z, k), xi, r)
                 start = np.concatenate([pred] + [xi if base is None else base] * (parts - 1))
-            w = dsys._solve(xi, mu, ctx.h, ctx.pv, start, admissible)
+            w = ctx.step_num.solve(xi, mu, start, admissible)
         except (ConvergenceError, SingularPointError, DomainError) as exc:
             last = exc
             continue
@@ -163,7 +159,7 @@ def honest_step(ctx: LoopContext, k: int, xi: np.ndarray, r: int):
         if not np.all(np.isfinite(mu)):
             raise SingularPointError(f"the control μ_k = {mu.tolist()} is not finite")
         with np.errstate(all="ignore"):
-            xn = dsys._step(xi, mu, ctx.h, ctx.pv) if dsys.is_explicit else _implicit_step(ctx, xi, mu, base, r, k)
+            xn = ctx.step_num.step(xi, mu) if dsys.is_explicit else _implicit_step(ctx, xi, mu, base, r, k)
     except InvalidInputError:
         raise
     except (ConvergenceError, SingularPointError, DomainError, ArithmeticError, ValueError,
@@ -186,7 +182,7 @@ def _loop_fields(ctx: LoopContext, kind: str) -> dict:
     """The arguments of the C loop ``kind`` that every row shares."""
     law = ctx.law
     fields = dict(steps=ctx.K, every=ctx.stride, h=ctx.h, gain=_c_array(law.K),
-                  offsets=None if law.offsets is None else _c_array(law.offsets), params=param_array(ctx.pv))
+                  offsets=None if law.offsets is None else _c_array(law.offsets), params=param_array(ctx.values))
     if kind == "linear":
         dsys = ctx.dsys
         lin = dsys.linearization
@@ -210,8 +206,7 @@ def run_c(ctx: LoopContext, X0, kind: str):
     fields = _loop_fields(ctx, kind)
     if kind == "compiled":
         return run_compiled(ctx, kernel, kind, fields, X0, honest_step)
-    phi = lambda x: np.ravel(lin._phi(x, ctx.pv))  # noqa: E731
-    return run_compiled(ctx, kernel, kind, fields, X0, honest_step, zc=lin._phi_batch(X0, ctx.pv), phi=phi)
+    return run_compiled(ctx, kernel, kind, fields, X0, honest_step, zc=ctx.num.phi_batch(X0), phi=ctx.num.phi)
 
 
 def initial_state(lin, z0, near, params=None, pieces: int = 16) -> np.ndarray:
@@ -263,10 +258,10 @@ def initial_state(lin, z0, near, params=None, pieces: int = 16) -> np.ndarray:
     z0, near = initial(z0, n, "initial_state"), initial(near, n, "initial_state")
     if z0.ndim != 1 or near.ndim != 1:
         raise DimensionError("initial_state: give one point z0 and one point near")
-    pv = lin.system.param_values(params, "initial_state")
-    lin._check_regular(near, pv)
+    num = lin.numeric(params)
+    num.check_regular(near)
     try:
-        return lin._inverse_along(lin._phi(near, pv), z0, near, pv, pieces)
+        return num.inverse_along(num.phi(near), z0, near, pieces)
     except (ConvergenceError, SingularPointError, DomainError):
         raise DomainError(f"initial_state: z0 = {z0.tolist()} is outside the domain of Φ⁻¹ on the branch "
                           f"through {near.tolist()}: Newton's continuation from Φ(near) fails") from None
