@@ -250,7 +250,8 @@ def checked(owner: str, name: str, a, field: ArrayField, dims: dict) -> np.ndarr
     a : numpy.ndarray
     field : ArrayField
     dims : dict
-        The sizes of the dimension names (N, M, NB, R, K, L, P; "L-1" and "1" are derived).
+        The sizes of the dimension names of ``field.shape`` (N, M, NB, R, K, L, "L-1", P, "1";
+        :func:`fill` derives "L-1" and "1").
 
     Returns
     -------
@@ -284,7 +285,7 @@ def checked(owner: str, name: str, a, field: ArrayField, dims: dict) -> np.ndarr
         raise InvalidInputError(f"{owner}: the array {name} must be a numpy array, got {type(a).__name__}")
     if a.dtype != field.dtype:
         raise InvalidInputError(f"{owner}: the array {name} has dtype {a.dtype}, expected {field.dtype}")
-    shape = tuple(_size(d, dims) for d in field.shape)
+    shape = tuple(map(dims.__getitem__, field.shape))
     if a.shape != shape and not (field.shape == ("P",) and a.ndim == 1 and len(a) >= shape[0]):
         raise DimensionError(f"{owner}: the array {name} has shape {a.shape}, expected {shape} "
                              f"({', '.join(field.shape)})")
@@ -293,14 +294,6 @@ def checked(owner: str, name: str, a, field: ArrayField, dims: dict) -> np.ndarr
     if field.output and not a.flags.writeable:
         raise InvalidInputError(f"{owner}: the output array {name} is read-only")
     return a
-
-
-def _size(dim: str, dims: dict) -> int:
-    if dim == "1":
-        return 1
-    if dim == "L-1":
-        return dims["L"] - 1
-    return dims[dim]
 
 
 def fill(struct_type, owner: str, dims: dict, values: dict, required=()):
@@ -346,6 +339,7 @@ def fill(struct_type, owner: str, dims: dict, values: dict, required=()):
         extra, missing = sorted(set(values) - names), sorted(names - set(values))
         raise InvalidInputError(f"{owner}: the fields of {struct_type.__name__} do not match: "
                                 f"unknown {extra}, missing {missing}")
+    dims = dict(dims, **{"1": 1, "L-1": dims.get("L", 1) - 1})
     struct, arrays = struct_type(), {}
     for name, kind in spec:
         value = values[name]

@@ -417,7 +417,9 @@ def run_compiled(ctx: LoopContext, kernel, kind: str, fields: dict, X0, step, *,
         return kernel.arguments(kind, xc=XC[a:b], x_out=X[a:b], u_out=U[a:b], k0=k0, signs=ctx.signs[a:b],
                                 bounds=ctx.bound[a:b], zc=None if zc is None else zc[a:b], **fields)
 
-    status, kend = _run_rows(kernel, rows, N)
+    status, kend, failed = _run_rows(kernel, rows, N)
+    if not failed:
+        return X, U, []
 
     def resume(r, k0):
         if zc is not None:
@@ -437,18 +439,18 @@ def run_compiled(ctx: LoopContext, kernel, kind: str, fields: dict, X0, step, *,
 
 def _run_rows(kernel, rows, N):
     """Every row in C, split into one chunk per worker thread for a large batch; returns the
-    status and the step reached of each row."""
+    status and the step reached of each row, and the number of rows that stopped early."""
     workers = max(1, min(os.cpu_count() or 1, N // ROWS_PER_WORKER))
     if workers == 1:
         args = rows(0, N)
-        kernel.run(args)
-        return args.arrays["status"], args.arrays["kend"]
+        failed = kernel.run(args)
+        return args.arrays["status"], args.arrays["kend"], failed
     cuts = np.linspace(0, N, workers + 1).astype(int)
     chunks = [rows(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
     with ThreadPoolExecutor(workers) as pool:
-        list(pool.map(kernel.run, chunks))
+        failed = sum(pool.map(kernel.run, chunks))
     return (np.concatenate([c.arrays["status"] for c in chunks]),
-            np.concatenate([c.arrays["kend"] for c in chunks]))
+            np.concatenate([c.arrays["kend"] for c in chunks]), failed)
 
 
 def resume_row(ctx, step, resume, xc, k, status, X, U, r, fallback=True):
