@@ -160,3 +160,39 @@ def test_the_generated_source_is_cached_by_its_inputs(tmp_path, monkeypatch):
     ccode.cached_source("t", [a ** 2], make)
     ccode.cached_source("t", [a ** 3], make)
     assert len(calls) == 3
+
+
+# Gallery systems: with parameters (PVTOL, lander, two masses), with an angle (PVTOL, kinematic
+# car), with states named like fldisc's own symbols (lander: h; two masses: v1).
+SYSTEMS = ("pvtol", "lander", "two_masses", "kinematic_car")
+
+
+@needs_cc
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_the_typed_loops_agree_with_the_python_step_on_gallery_systems(name):
+    ex = getattr(fd.examples, name)()
+    scheme, params = ex.scheme("lifted forward"), ex.params or None
+    T = 20 * ex.h
+    X0 = ex.x0 + 1e-3 * np.arange(3)[:, None]
+    honest = fd.simulate(scheme, X0, ex.controller, T=T, params=params, method="step")
+    for method in fd.simulation.methods_for(scheme, ex.controller)[:-1]:
+        fast = fd.simulate(scheme, X0, ex.controller, T=T, params=params, method=method)
+        assert fast.method == method and np.abs(fast.x - honest.x).max() < 1e-9, method
+    digital = fd.simulation.digital_loop(scheme, X0, ex.controller, T=T, params=params, substeps=2)
+    python = fd.simulation.digital_loop(scheme, X0, ex.controller, T=T, params=params, substeps=2, method="step")
+    assert digital.method == "digital, compiled" and python.method == "digital, step"
+    assert np.abs(digital.x - python.x).max() < 1e-10
+
+
+@needs_cc
+def test_the_shared_functions_are_generated_once_per_cache(tmp_path, monkeypatch):
+    ex = fd.examples.pvtol()
+    monkeypatch.setenv("FLDISC_CACHE", str(tmp_path))
+    Kernel = fd.simulation.kernel.Kernel
+    Kernel(ex.scheme("lifted forward"), ex.linearization)
+    sources = sorted(p.name for p in tmp_path.glob("loop_*.c"))
+    assert len(sources) == 1 and len(list(tmp_path.glob("loop_*.so"))) == 1
+    calls = []
+    monkeypatch.setattr(fd.simulation.kernel, "shared_functions", lambda lin: calls.append(lin) or "")
+    Kernel(ex.scheme("lifted forward"), ex.linearization)     # warm: read back, nothing generated
+    assert not calls and sorted(p.name for p in tmp_path.glob("loop_*.c")) == sources
