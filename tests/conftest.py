@@ -125,7 +125,8 @@ def without_execution(source: Path) -> Path:
 #: Doctests that build generated C (or print which fast methods apply): skipped, like the C
 #: tests of tests/test_numeric.py, on a machine without a C compiler.
 NEEDS_C_COMPILER = ("fldisc.numeric.toolchain.build", "fldisc.numeric.ccode.build",
-                    "fldisc.simulation.kernel.Kernel",
+                    "fldisc.simulation.kernel.Kernel", "fldisc.simulation.kernel.LoopLibrary",
+                    "fldisc.simulation.digital.DigitalKernel", "fldisc.simulation.driver.run_compiled",
                     "fldisc.simulation.loops.methods_for")
 
 
