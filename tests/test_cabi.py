@@ -134,6 +134,19 @@ def test_the_linear_loop_requires_its_matrices(ex):
 
 
 @needs_cc
+def test_too_few_parameter_values_are_refused():
+    ex = fd.examples.pvtol()
+    kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
+    values = dict(xc=np.array([ex.x0]), x_out=np.empty((1, 2, 8)), u_out=np.empty((1, 1, 2)), steps=1,
+                  every=1, h=0.01, gain=np.ascontiguousarray(ex.controller.gain, dtype=float),
+                  params=np.zeros(1), signs=np.ones((1, kernel.nb - kernel.nd)), bounds=np.array([1e6]),
+                  stol=1e-10)
+    assert kernel.n_params == len(ex.extended.params) == 2
+    with pytest.raises(DimensionError, match="params"):
+        kernel.arguments("compiled", **values)
+
+
+@needs_cc
 def test_the_digital_step_checks_its_arrays(ex):
     kernel = kernel_of(ex.linearization)
     with pytest.raises(DimensionError, match="mu"):

@@ -286,7 +286,7 @@ def checked(owner: str, name: str, a, field: ArrayField, dims: dict) -> np.ndarr
     if a.dtype != field.dtype:
         raise InvalidInputError(f"{owner}: the array {name} has dtype {a.dtype}, expected {field.dtype}")
     shape = tuple(map(dims.__getitem__, field.shape))
-    if a.shape != shape and not (field.shape == ("P",) and a.ndim == 1 and len(a) >= shape[0]):
+    if a.shape != shape:
         raise DimensionError(f"{owner}: the array {name} has shape {a.shape}, expected {shape} "
                              f"({', '.join(field.shape)})")
     if not a.flags.c_contiguous:

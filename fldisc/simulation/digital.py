@@ -205,7 +205,7 @@ class DigitalKernel(LoopLibrary):
 
     Attributes
     ----------
-    n, m, nd, nb, lib
+    n, m, nd, nb, n_params, lib
         As for :class:`~fldisc.simulation.kernel.Kernel`.
 
     Raises
@@ -236,6 +236,7 @@ class DigitalKernel(LoopLibrary):
         lib.digital_step.argtypes = [ctypes.POINTER(StepArgs)]
         self.n, self.m, self.nd = s.n, s.m, len(s.domain)
         self.nb = max(len(factor_exprs(lin)), 1)
+        self.n_params = max(len(s.params), 1)
 
     @staticmethod
     def _source_of(lin) -> str:
@@ -294,7 +295,7 @@ class DigitalKernel(LoopLibrary):
         fields = dict(substeps=int(sub), h=float(h), x=np.ascontiguousarray(xi, dtype=float),
                       mu=np.ascontiguousarray(mu, dtype=float), params=param_array(params),
                       x_next=np.empty(self.n), status=np.zeros(1, dtype=INT))
-        args = fill(StepArgs, "DigitalKernel.step", {"N": self.n, "M": self.m, "P": 1}, fields)
+        args = fill(StepArgs, "DigitalKernel.step", {"N": self.n, "M": self.m, "P": self.n_params}, fields)
         self.lib.digital_step(ctypes.byref(args))
         return fields["x_next"]
 

@@ -308,6 +308,8 @@ class LoopLibrary:
         Conditions of the declared domain, checked in C after the factors.
     nb : int
         Signs per row.
+    n_params : int
+        Entries of the parameter array, max(number of parameters, 1).
     ENTRIES : dict
         kind → (C function, the optional arrays that kind needs).
     owner : str
@@ -381,7 +383,7 @@ class LoopLibrary:
         fields["signs"] = kernel_signs(fields["signs"], self.nd)
         K, every = fields["steps"], fields["every"]
         dims = {"N": self.n, "M": self.m, "NB": self.nb, "R": rows, "K": K, "L": (K + every - 1) // every + 1,
-                "P": 1}
+                "P": self.n_params}
         args = fill(LoopArgs, self.owner, dims, fields, self.ENTRIES[kind][1])
         args.kind = kind
         return args
@@ -445,6 +447,8 @@ class Kernel(LoopLibrary):
         Number of conditions of the system's declared domain (checked in C after the factors).
     nb : int
         Signs per row, max(nf + nd, 1).
+    n_params : int
+        Entries of the parameter array, max(number of parameters, 1).
     explicit : bool
         Whether the step is an explicit map (else Φ⁻¹ is solved by Newton's method in C).
     lib : ctypes.CDLL
@@ -498,6 +502,7 @@ class Kernel(LoopLibrary):
         self.n, self.m, self.nf = s.n, s.m, len(lin.singular_set)
         self.nd = len(s.domain)
         self.nb = max(self.nf + self.nd, 1)
+        self.n_params = max(len(s.params), 1)
         step = chart_step(dsys)
         self.explicit = step is not None and step[0] == "explicit"
         with generating(dsys.name):
@@ -541,7 +546,7 @@ class Kernel(LoopLibrary):
         Z = np.ascontiguousarray(Z, dtype=float)
         fields = dict(length=len(Z), x0=np.ascontiguousarray(x0, dtype=float), z=Z, params=param_array(params),
                       y=np.empty_like(Z), status=np.zeros(1, dtype=INT), solved=np.zeros(1, dtype=LONG))
-        args = fill(PathArgs, "Kernel.inverse_path", {"N": self.n, "R": len(Z), "P": 1}, fields)
+        args = fill(PathArgs, "Kernel.inverse_path", {"N": self.n, "R": len(Z), "P": self.n_params}, fields)
         k = self.lib.inverse_path(ctypes.byref(args))
         return fields["y"][:k], Status(int(fields["status"][0]))
 

@@ -160,8 +160,8 @@ long linear_loop_rows(const fk_loop_args *a) {
     return failed;
 }
 
-/* Phi^{-1} continued along a sequence of points z (L x N) from x0: rows of y (used by
- * initial_state and by tests). Returns the number of rows solved. */
+/* Phi^{-1} continued along a sequence of points z (L x N) from x0: rows of y (Kernel.inverse_path).
+ * Returns the number of rows solved. */
 long inverse_path(const fk_path_args *a) {
     double y[N];
     memcpy(y, a->x0, sizeof y);
