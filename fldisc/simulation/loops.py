@@ -17,7 +17,10 @@ and all methods give the same trajectory. Where the C loop fails at a step (Newt
 converge there), that step is redone by the honest loop, which then decides. Where the C cannot
 be generated, compiled or loaded (no compiler, a failing or hanging one, an unusable cache, a
 function C lacks), ``simulate`` warns with :class:`~fldisc.errors.CompilationWarning`, saying
-why, and runs ``"step"``: the fast path never fails a call the honest loop can do.
+why, and runs ``"step"``: the fast path never fails a call the honest loop can do. The
+opening, the "C, then Python where C stops" logic and the ending belong to the loop driver
+(:mod:`fldisc.simulation.driver`), which :func:`~fldisc.simulation.digital_loop` shares; a
+large batch runs on all cores (one C call per core, the C loops release the GIL).
 
 **Failures** are detected, not plotted: a state that is not finite or exceeds
 ``bound_factor``·max(1, ‖ξ_0‖∞) in max-norm (:class:`~fldisc.errors.DivergenceError`), a state
