@@ -27,9 +27,6 @@ from ..numeric.ccode import c_function, cached_source, generating, sparse_solve,
 from ..numeric.toolchain import CompilerUnavailable, build, compiler, compiler_problem
 from .cabi import INT, LONG, LoopArgs, PathArgs, Status, fill, header
 
-#: What a status code of the C loops means (the status enum of ``fldisc_kernel.h``).
-STATUS = {int(s): s.meaning for s in Status if s}
-
 
 def chart_step(dsys):
     """("explicit", F) or ("chart", Q with Φ(ξ_{k+1}) = Q) for schemes explicit in a chart, else None.
