@@ -1,12 +1,12 @@
 """python-control interop: fldisc's systems, schemes and control laws as
 ``control.NonlinearIOSystem`` objects (python-control is an optional dependency).
 
-- :func:`continuous_to_control` (also ``ControlAffineSystem.to_control``): dx/dt = f(x) + g(x)u
-  as a continuous-time system (``dt = 0``);
-- :func:`discrete_to_control` (also ``DiscreteSystem.to_control``): a scheme x_{k+1} = F(x_k, u_k)
-  as a discrete-time system with ``dt = h``; for an implicit scheme (every lifted scheme, and any
-  scheme a map induces with a base point other than x_k) the update function solves the step by
-  the scheme's own Newton iteration, exactly as ``DiscreteSystem.step`` does;
+- :func:`to_control`: a system or a scheme, whichever it is given;
+- :func:`continuous_to_control`: dx/dt = f(x) + g(x)u as a continuous-time system (``dt = 0``);
+- :func:`discrete_to_control`: a scheme x_{k+1} = F(x_k, u_k) as a discrete-time system with
+  ``dt = h``; for an implicit scheme (every lifted scheme, and any scheme a map induces with a
+  base point other than x_k) the update function solves the step by the scheme's own Newton
+  iteration, exactly as ``DiscreteSystem.step`` does;
 - :func:`law_to_control`: a controller of :func:`fldisc.simulate` (a ``FeedbackLaw``, a
   ``LinearLaw``, a ``TrackingLaw`` or a callable ξ ↦ μ) as a static system from the state to the
   input, sampled with ``dt = h``, applied exactly as ``fd.simulate`` applies it (through the
@@ -44,6 +44,7 @@ import numpy as np
 
 from .errors import InvalidInputError, MissingDependencyError, StepSizeError
 from .schemes import DiscreteSystem, FLScheme, step_value
+from .simulation.laws import loop_params, resolve, uses_scheme_feedback
 from .systems import ControlAffineSystem
 
 #: What to run when python-control is missing.
@@ -87,6 +88,57 @@ def _step_of(dsys: DiscreteSystem, h, owner: str) -> float:
     return dsys.h_value
 
 
+def to_control(obj, params=None, name: str | None = None, h=None):
+    """A system or a scheme of fldisc as a python-control ``NonlinearIOSystem``: a
+    :class:`~fldisc.ControlAffineSystem` in continuous time (``dt = 0``, by
+    :func:`continuous_to_control`), a :class:`~fldisc.DiscreteSystem` in discrete time
+    (``dt = h``, by :func:`discrete_to_control`).
+
+    Parameters
+    ----------
+    obj : ControlAffineSystem or DiscreteSystem
+    params : mapping, optional
+        Values of the parameters (required when there are any).
+    name : str, optional
+        The python-control system's name (default: the name of ``obj``).
+    h : float, optional
+        For a scheme only: the sampling period (default: the scheme's numeric step; required
+        for a symbolic one).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        States and outputs named after the states of ``obj``, inputs after its inputs.
+
+    Raises
+    ------
+    MissingDependencyError
+        When python-control is not installed.
+    InvalidInputError
+        When ``obj`` is neither a system nor a scheme, or ``h`` is given for a system.
+    ParameterError, StepSizeError
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> ex = fd.examples.flexible_joint()
+    >>> plant = fd.interop.to_control(ex.system, params=ex.params)
+    >>> plant.dt, plant.state_labels, plant.input_labels
+    (0, ['q1', 'omega1', 'q2', 'omega2'], ['u'])
+    >>> fd.interop.to_control(ex.scheme("euler"), params=ex.params).dt
+    0.01
+    """
+    if isinstance(obj, DiscreteSystem):
+        return discrete_to_control(obj, params, name, h)
+    if isinstance(obj, ControlAffineSystem):
+        if h is not None:
+            raise InvalidInputError(f"to_control: {obj.name} is a continuous-time system; h applies "
+                                    f"to a scheme only")
+        return continuous_to_control(obj, params, name)
+    raise InvalidInputError(f"to_control: expected a ControlAffineSystem or a DiscreteSystem, got "
+                            f"{type(obj).__name__} {obj!r:.80}")
+
+
 def continuous_to_control(system: ControlAffineSystem, params=None, name: str | None = None):
     """dx/dt = f(x) + g(x)u as a continuous-time ``control.NonlinearIOSystem`` (``dt = 0``).
 
@@ -114,7 +166,7 @@ def continuous_to_control(system: ControlAffineSystem, params=None, name: str | 
     >>> import sympy as sp, fldisc as fd
     >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
     >>> pend = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [1]], [u])
-    >>> io = pend.to_control()
+    >>> io = fd.interop.continuous_to_control(pend)
     >>> io.dt, io.updfcn(0.0, [0.0, 1.0], [2.0], {}).tolist()
     (0, [1.0, 2.0])
     """
@@ -123,7 +175,7 @@ def continuous_to_control(system: ControlAffineSystem, params=None, name: str | 
                                 f"{type(system).__name__}")
     ct = _control()
     defaults = _param_defaults(system, params, f"{system.name}: to_control")
-    rhs = system._rhs_fun
+    rhs = system.rhs_numeric
 
     def update(t, x, u, p):
         return rhs(np.asarray(x, float), np.asarray(u, float), _pv(system, defaults, p))[:, 0]
@@ -171,8 +223,6 @@ def discrete_to_control(dsys: DiscreteSystem, params=None, name: str | None = No
 
 def _law_function(dsys: DiscreteSystem, controller, hv: float, owner: str):
     """(t, ξ, pv) ↦ μ: the controller as ``fd.simulate`` applies it on ``dsys`` at the step hv."""
-    from .simulation.laws import resolve, uses_scheme_feedback
-
     law = resolve(dsys, controller, owner)
     if law.kind == "callable":
         def apply(t, xi, pv):
@@ -226,8 +276,6 @@ def law_to_control(dsys: DiscreteSystem, controller, params=None, name: str | No
     owner = f"{dsys.name}: law_to_control"
     hv = _step_of(dsys, h, owner)
     law, apply = _law_function(dsys, controller, hv, owner)
-    from .simulation.laws import loop_params
-
     system = dsys.system
     pv0 = loop_params(system, law, params, owner)
     defaults = dict(zip(_names(system.params), pv0))
@@ -256,8 +304,6 @@ def closed_loop(dsys: DiscreteSystem, controller, params=None, name: str | None 
     owner = f"{dsys.name}: closed_loop"
     hv = _step_of(dsys, h, owner)
     law, apply = _law_function(dsys, controller, hv, owner)
-    from .simulation.laws import loop_params
-
     system = dsys.system
     defaults = dict(zip(_names(system.params), loop_params(system, law, params, owner)))
 
@@ -269,4 +315,5 @@ def closed_loop(dsys: DiscreteSystem, controller, params=None, name: str | None 
                     name=name or f"closed loop of {dsys.name}", params=defaults)
 
 
-__all__ = ["INSTALL_HINT", "closed_loop", "continuous_to_control", "discrete_to_control", "law_to_control"]
+__all__ = ["INSTALL_HINT", "closed_loop", "continuous_to_control", "discrete_to_control", "law_to_control",
+           "to_control"]

@@ -192,13 +192,32 @@ class ControlAffineSystem(Frozen):
         return {s.name for s in self.x + self.u + self.params}
 
     @cached_property
-    def _rhs_scalar(self):
-        """(x, u, params) ↦ f(x) + g(x)u as a list of floats (pure Python: reference solutions)."""
+    def rhs_scalar(self):
+        """(x, u, values) ↦ f(x) + g(x)u as a list of n floats, in pure Python (``math``: no
+        array per call, for the right-hand side of an ODE solver); ``values`` are the
+        parameters' values in the order of ``params`` (as :meth:`param_values` gives them).
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> car = fd.examples.kinematic_car().system
+        >>> car.rhs_scalar([0.0, 0.0, 0.0, 0.0], [1.0, 0.5], car.param_values({"L": 2.0}))
+        [1.0, 0.0, 0.0, 0.5]
+        """
         return compile_scalar(self.rhs, self.x, self.u, self.params)
 
     @cached_property
-    def _rhs_fun(self):
-        """(x, u, params) ↦ f(x) + g(x)u as an (n, 1) array."""
+    def rhs_numeric(self):
+        """(x, u, values) ↦ f(x) + g(x)u as an (n, 1) numpy array; ``values`` as for
+        :attr:`rhs_scalar`.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> car = fd.examples.kinematic_car().system
+        >>> car.rhs_numeric([0.0, 0.0, 0.0, 0.0], [1.0, 0.5], (2.0,)).ravel().tolist()
+        [1.0, 0.0, 0.0, 0.5]
+        """
         return compile_matrix(self.rhs, self.x, self.u, self.params)
 
     @cached_property
@@ -316,39 +335,6 @@ class ControlAffineSystem(Frozen):
         if x.shape != (self.n,):
             raise DimensionError(f"{self.name}: the point has shape {np.shape(point)}, expected ({self.n},)")
         return self.domain_message(x, self.param_values(params))
-
-    def to_control(self, params=None, name: str | None = None):
-        """This system as a continuous-time python-control ``NonlinearIOSystem`` (``dt = 0``;
-        see :func:`fldisc.interop.continuous_to_control`).
-
-        Parameters
-        ----------
-        params : mapping, optional
-            Values of the system's parameters (required when it has any).
-        name : str, optional
-            The name of the I/O system (default: the system's name).
-
-        Returns
-        -------
-        control.NonlinearIOSystem
-            Continuous time; states and outputs x, inputs u; its update function is f + gu.
-
-        Raises
-        ------
-        MissingDependencyError
-            When python-control (in the ``test`` and ``bench`` extras) is not installed.
-
-        Examples
-        --------
-        >>> import fldisc as fd
-        >>> ex = fd.examples.flexible_joint()
-        >>> io = ex.system.to_control(params=ex.params)
-        >>> io.dt, io.state_labels, io.input_labels
-        (0, ['q1', 'omega1', 'q2', 'omega2'], ['u'])
-        """
-        from .interop import continuous_to_control
-
-        return continuous_to_control(self, params, name)
 
     def g_column(self, i: int) -> sp.ImmutableMatrix:
         """The input vector field g_i (0-based).

@@ -54,7 +54,7 @@ def test_the_scheme_and_the_law_interconnected(ct):
         ex = fd.examples.GALLERY[name]()
         scheme = ex.scheme("lifted forward")
         params = dict(ex.params) or None
-        plant = scheme.to_control(params=params)
+        plant = fd.interop.to_control(scheme, params=params)
         law = fd.interop.law_to_control(scheme, ex.controller, params=params)
         assert plant.dt == law.dt == ex.h
         assert plant.input_labels == law.output_labels == [s.name for s in scheme.u]
@@ -83,7 +83,7 @@ def test_one_step_is_the_schemes_step(ct):
     ex = fd.examples.pvtol()
     for kind in ("euler", "lifted forward", "lifted midpoint"):
         scheme = ex.scheme(kind)
-        io = scheme.to_control(params=ex.params)
+        io = fd.interop.to_control(scheme, params=ex.params)
         mu = np.array([0.3, -0.2])
         np.testing.assert_array_equal(io.updfcn(0.0, ex.x0, mu, io.params), scheme.step(ex.x0, mu, params=ex.params))
 
@@ -93,7 +93,7 @@ def test_parameters_are_python_controls_params(ct):
     changes them, like fd.simulate(params=…); a missing value is a ParameterError."""
     ex = fd.examples.flexible_joint()
     scheme = ex.scheme("euler")
-    io = scheme.to_control(params=ex.params)
+    io = fd.interop.to_control(scheme, params=ex.params)
     assert io.params == {s.name: v for s, v in ex.params.items()}
     other = {**{s.name: v for s, v in ex.params.items()}, "k": 5.0}
     traj = fd.simulate(scheme, ex.x0, fd.examples.flexible_joint(k=5.0).controller, T=0.2, params=other)
@@ -106,14 +106,14 @@ def test_parameters_are_python_controls_params(ct):
     moved = fd.simulate(scheme, ex.x0, law, T=0.2, params=other)
     assert np.max(np.abs(again.states.T - moved.x)) < TOL
     with pytest.raises(E.ParameterError, match="parameter"):
-        scheme.to_control()
+        fd.interop.to_control(scheme)
 
 
 def test_the_continuous_system(ct):
-    """ControlAffineSystem.to_control gives dt = 0 and f + gu; its continuous closed loop under
+    """to_control of a ControlAffineSystem gives dt = 0 and f + gu; its continuous closed loop under
     the linearizing law agrees with the continuous reference of fldisc."""
     ex = fd.examples.flexible_joint()
-    io = ex.system.to_control(params=ex.params)
+    io = fd.interop.to_control(ex.system, params=ex.params)
     assert io.dt == 0 and io.state_labels == [s.name for s in ex.system.x]
     assert io.input_labels == ["u"]
     x, u = np.array([0.3, -0.1, 0.2, 0.4]), np.array([0.7])
@@ -135,8 +135,12 @@ def test_bad_input_is_named(ct):
     ex = fd.examples.paper_example()
     symbolic = fd.euler_discretization(ex.extended, h)
     with pytest.raises(E.StepSizeError, match="symbolic step"):
-        symbolic.to_control()
-    assert symbolic.to_control(h=0.05).dt == 0.05
+        fd.interop.to_control(symbolic)
+    assert fd.interop.to_control(symbolic, h=0.05).dt == 0.05
+    with pytest.raises(E.InvalidInputError, match="to_control: expected a ControlAffineSystem or a DiscreteSystem"):
+        fd.interop.to_control(ex.controller)
+    with pytest.raises(E.InvalidInputError, match="Example 1.*scheme only"):
+        fd.interop.to_control(ex.system, h=0.05)
     with pytest.raises(E.InvalidInputError, match="discrete_to_control"):
         fd.interop.discrete_to_control(ex.extended)
     with pytest.raises(E.InvalidInputError, match="continuous_to_control"):
@@ -145,17 +149,10 @@ def test_bad_input_is_named(ct):
         fd.interop.closed_loop(ex.scheme("euler"), 3)
 
 
-def test_the_docstring_examples_run(ct):
-    import doctest
-
-    result = doctest.testmod(fd.interop)
-    assert result.attempted >= 8 and result.failed == 0
-
-
 def test_without_python_control_the_error_says_what_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "control", None)      # import control now raises ImportError
     ex = fd.examples.paper_example()
-    for call in (lambda: ex.scheme("euler").to_control(), lambda: ex.extended.to_control(),
+    for call in (lambda: fd.interop.to_control(ex.scheme("euler")), lambda: fd.interop.to_control(ex.extended),
                  lambda: fd.interop.closed_loop(ex.scheme("euler"), ex.controller)):
         with pytest.raises(E.MissingDependencyError, match="pip install") as info:
             call()

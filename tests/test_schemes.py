@@ -62,7 +62,7 @@ def test_implicit_induced_schemes_collocate(paper, name, theta):
     xk = paper.x0 + 0.1 * rng.standard_normal(5)
     mu = rng.standard_normal(2)
     xn = scheme.step(xk, mu, h=0.05)
-    X = s._rhs_fun
+    X = s.rhs_numeric
     colloc = (1 - float(theta)) * xk + float(theta) * xn
     assert np.allclose(xn - xk, 0.05 * X(colloc, mu, ())[:, 0], atol=1e-12, rtol=0)
 

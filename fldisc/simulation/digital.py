@@ -121,7 +121,7 @@ def _python_parts(p: Plant):
 
 def _flow_python(p: Plant, x, u, h, sub, pv) -> np.ndarray:
     """The plant over one held step by the same Runge–Kutta method as the C loop (numpy)."""
-    rhs = p.plant._rhs_scalar
+    rhs = p.plant.rhs_scalar
     A, b = tableau()
     y = np.array(x, dtype=float)
     dt = h / sub
@@ -280,7 +280,7 @@ def zoh_step(system, xi, mu, h, params=None, *, rtol: float = REF_RTOL, atol: fl
     u_fun, rate = _python_parts(p)
     nx = p.nx
     uk = tuple(map(float, u_fun(x.tolist(), u.tolist(), pv)))
-    rhs = p.plant._rhs_scalar
+    rhs = p.plant.rhs_scalar
     with np.errstate(all="ignore"):
         sol = solve_ivp(lambda _, y: rhs(y.tolist(), uk, pv), (0.0, hv), x[:nx], method="DOP853", rtol=rtol,
                         atol=atol)

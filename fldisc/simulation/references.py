@@ -356,7 +356,7 @@ def _boundary(system, j) -> str:
 
 def _flow(system, x0, u, t0, t1, pv, rtol, atol):
     """(x(t1), None), or (x where the flow leaves the declared domain, (t, state, text))."""
-    rhs = system._rhs_scalar
+    rhs = system.rhs_scalar
     events = domain_events(system, pv)
     try:
         with np.errstate(all="ignore"):
@@ -506,7 +506,7 @@ def _continuous(sys, law: RefLaw, signs, x0, t, rtol, atol, pv):
         def fun(_, y):
             return rhs(y.tolist(), kv, pv)
     else:
-        open_rhs = sys._rhs_scalar
+        open_rhs = sys.rhs_scalar
 
         def fun(t, y):
             return open_rhs(y.tolist(), tuple(map(float, law(y, pv, t))), pv)
