@@ -5,6 +5,8 @@ Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket conventio
 [a, b] = Db·a − Da·b, ad_f g = [f, g].
 """
 
+import importlib
+
 from . import errors, examples, flatness, grizzle, interop, maps, numeric, schemes, simulation
 from .flatness import forward_flatness_test
 from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
@@ -45,7 +47,5 @@ def __getattr__(name):
     # fldisc.plots and fldisc.widgets need matplotlib (and, for the widget itself, ipywidgets):
     # they are imported on first use, so that ``import fldisc`` works without them.
     if name in ("plots", "widgets"):
-        import importlib
-
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'fldisc' has no attribute {name!r}")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
+from scipy.optimize import minimize
 
 from ._sym import domain_points
 from .errors import DomainError, SingularPointError, UndecidedError
@@ -73,8 +74,6 @@ def _can_vanish(fac: sp.Expr, system) -> bool:
 
 
 def _vanishes_numerically(expr: sp.Expr, system) -> bool:
-    from scipy.optimize import minimize
-
     syms = sorted(expr.free_symbols, key=str)
     states = [s for s in syms if s not in system.params]
     try:

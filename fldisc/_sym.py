@@ -23,6 +23,7 @@ from collections.abc import Iterable, Sequence
 import mpmath
 import numpy as np
 import sympy as sp
+from sympy.polys.matrices import DomainMatrix
 
 from .errors import (DimensionError, DomainError, ForeignSymbolError, InvalidInputError, NonFiniteError,
                      NotSympyError, UndecidedError)
@@ -122,18 +123,6 @@ def as_count(value, what: str, owner: str, minimum: int = 1) -> int:
 
 # --- fresh symbols -----------------------------------------------------------------------------
 
-def names_of(*groups) -> set[str]:
-    """The names of all symbols in the given groups (sequences of symbols, or expressions)."""
-    out: set[str] = set()
-    for g in groups:
-        if isinstance(g, sp.Basic):
-            out |= {s.name for s in g.free_symbols}
-        else:
-            for s in g:
-                out |= {t.name for t in sp.sympify(s).free_symbols} if not isinstance(s, sp.Symbol) else {s.name}
-    return out
-
-
 def fresh_symbols(stem: str, count: int | None, taken: set[str], **assumptions) -> tuple[sp.Symbol, ...]:
     """Symbols ``stem1 … stem<count>`` (or the single ``stem`` when count is None) whose names
     differ from every name in ``taken``. When one of them is taken, the stem gets underscores
@@ -148,6 +137,12 @@ def fresh_symbols(stem: str, count: int | None, taken: set[str], **assumptions) 
         if not set(names) & taken:
             return tuple(sp.Symbol(nm, **assumptions) for nm in names)
     raise InvalidInputError(f"could not find free names for the stem {stem!r}")  # pragma: no cover
+
+
+def fresh_column(stem: str, count: int, taken=frozenset()) -> sp.Matrix:
+    """A column of ``count`` real :func:`fresh_symbols` ``stem1 … stem<count>`` avoiding the
+    names in ``taken``."""
+    return sp.Matrix(fresh_symbols(stem, count, set(taken), real=True))
 
 
 def fresh_symbol(stem: str, taken: set[str], **assumptions) -> sp.Symbol:
@@ -340,8 +335,6 @@ def generic_rank(mat: sp.MatrixBase, symbols: Sequence[sp.Symbol], count: int = 
 # --- exact linear algebra over the rational functions -------------------------------------------
 
 def _domain_pair(A: sp.MatrixBase, B: sp.MatrixBase):
-    from sympy.polys.matrices import DomainMatrix
-
     dA, dB = DomainMatrix.from_Matrix(sp.Matrix(A)), DomainMatrix.from_Matrix(sp.Matrix(B))
     dA, dB = dA.unify(dB)
     dA = dA.to_field()
@@ -357,8 +350,6 @@ def solve_rational(A: sp.MatrixBase, B: sp.MatrixBase) -> sp.Matrix:
 def rref_rows(M: sp.MatrixBase) -> list[sp.Matrix]:
     """The nonzero rows of the reduced row-echelon form of M, over the field of rational
     functions of its symbols (exact)."""
-    from sympy.polys.matrices import DomainMatrix
-
     if M.rows == 0 or M.cols == 0:
         return []
     dM = DomainMatrix.from_Matrix(sp.Matrix(M)).to_field()
@@ -380,8 +371,6 @@ def exact_bracket_closure(fields: Sequence[sp.MatrixBase], x: Sequence[sp.Symbol
     entries are not rational functions, True when every bracket is in the span, or the first
     failing pair (i, j).
     """
-    from sympy.polys.matrices import DomainMatrix
-
     n, r = len(x), len(fields)
     if r == n:
         return True

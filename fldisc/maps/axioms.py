@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .._sym import as_count, residual_is_zero
+from .._sym import as_count, fresh_column, residual_is_zero
 from ..errors import DimensionError, NotADiscretizationMapError
 from ..verdict import Verdict
-from .base import DiscretizationMap, _require_map, _vec
+from .base import DiscretizationMap, require_map
 from .lift import LiftedMap
 
 
@@ -47,16 +47,16 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
     >>> bool(v), v.witness
     (False, ('axiom (ii)', Matrix([[2]])))
     """
-    _require_map(R, "is_discretization_map")
+    require_map(R, "is_discretization_map")
     n = as_count(n, "the dimension n", "is_discretization_map")
     try:
         R._check_dim(n)
     except DimensionError as exc:
         return Verdict(False, str(exc), witness=("dimension", n))
-    x, v = _vec("x", n), _vec("dx", n)
+    x, v = fresh_column("x", n), fresh_column("dx", n)
     if isinstance(R, LiftedMap):
         x = sp.Matrix(R.linearization.system.x)
-        v = _vec("dx", n, R.linearization.system.symbol_names)
+        v = fresh_column("dx", n, R.linearization.system.symbol_names)
     zero = {vi: 0 for vi in v}
     P1, P2 = R.images(x, v)
     psi = R.chart(x)
@@ -141,12 +141,12 @@ def is_symmetric(R: DiscretizationMap, n: int | None = None) -> Verdict:
     >>> bool(fd.is_symmetric(fd.midpoint_map())), bool(fd.is_symmetric(fd.forward_euler_map()))
     (True, False)
     """
-    _require_map(R, "is_symmetric")
+    require_map(R, "is_symmetric")
     n = as_count(R.dim or 2 if n is None else n, "the dimension n", "is_symmetric")
-    x, v = _vec("x", n), _vec("dx", n)
+    x, v = fresh_column("x", n), fresh_column("dx", n)
     if isinstance(R, LiftedMap):
         x = sp.Matrix(R.linearization.system.x)
-        v = _vec("dx", n, R.linearization.system.symbol_names)
+        v = fresh_column("dx", n, R.linearization.system.symbol_names)
     P1, P2 = R.images(x, v)
     M1, M2 = R.images(x, -v)
     ok, res = residual_is_zero(sp.Matrix.vstack(M1 - P2, M2 - P1))

@@ -8,15 +8,40 @@ from collections.abc import Sequence
 import sympy as sp
 
 from .._frozen import Frozen
-from .._sym import fresh_symbols
 from ..errors import DimensionError, InvalidInputError
 
 
-def _vec(prefix: str, n: int, taken=frozenset()) -> sp.Matrix:
-    return sp.Matrix(fresh_symbols(prefix, n, set(taken), real=True))
+def require_map(R, owner: str) -> "DiscretizationMap":
+    """``R`` itself when it is a :class:`DiscretizationMap`.
 
+    Parameters
+    ----------
+    R : object
+        What a caller was given as a discretization map.
+    owner : str
+        The caller's name, for the message.
 
-def _require_map(R, owner: str) -> "DiscretizationMap":
+    Returns
+    -------
+    DiscretizationMap
+        ``R``.
+
+    Raises
+    ------
+    InvalidInputError
+        When ``R`` is not a DiscretizationMap.
+
+    Examples
+    --------
+    >>> from fldisc.maps.base import forward_euler_map, require_map
+    >>> R = forward_euler_map()
+    >>> require_map(R, "mine") is R
+    True
+    >>> require_map("forward", "mine")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: mine: expected a DiscretizationMap (e.g. fd.forward_euler_map()), got str 'forward'
+    """
     if not isinstance(R, DiscretizationMap):
         raise InvalidInputError(f"{owner}: expected a DiscretizationMap (e.g. fd.forward_euler_map()), "
                                 f"got {type(R).__name__} {R!r:.60}")

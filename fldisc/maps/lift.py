@@ -5,7 +5,8 @@ from __future__ import annotations
 import sympy as sp
 
 from ..errors import InvalidInputError
-from .base import DiscretizationMap, _require_map
+from ..linearization import Linearization
+from .base import DiscretizationMap, require_map
 
 
 class LiftedMap(DiscretizationMap):
@@ -46,9 +47,7 @@ class LiftedMap(DiscretizationMap):
     """
 
     def __init__(self, inner: DiscretizationMap, lin):
-        from ..linearization import Linearization
-
-        _require_map(inner, "lift_map")
+        require_map(inner, "lift_map")
         if not isinstance(lin, Linearization):
             raise InvalidInputError(f"lift_map: expected a Linearization as the second argument, got "
                                     f"{type(lin).__name__}")

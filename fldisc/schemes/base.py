@@ -15,7 +15,6 @@ map R_Φ (θ-family): :class:`~fldisc.schemes.FLScheme`, built by :func:`fl_disc
 
 from __future__ import annotations
 
-
 import numpy as np
 import sympy as sp
 
@@ -24,7 +23,7 @@ from ..budget import Budget
 from ..errors import InvalidInputError, UndecidedError
 from ..linearization.formulas import check_at_points, exact_value
 from ..maps import DiscretizationMap, require_discretization_map
-from ..maps.base import _require_map
+from ..maps.base import require_map
 from ..systems import ControlAffineSystem
 from .discrete import DiscreteSystem, _suffixed, check_step
 
@@ -205,7 +204,7 @@ def induced_scheme(system: ControlAffineSystem, R: DiscretizationMap, h) -> Disc
     """
     if not isinstance(system, ControlAffineSystem):
         raise InvalidInputError(f"induced_scheme: expected a ControlAffineSystem, got {type(system).__name__}")
-    _require_map(R, "induced_scheme")
+    require_map(R, "induced_scheme")
     require_discretization_map(R, system.n)
     hs, hv = check_step(h, "induced_scheme", system.symbol_names)
     name = f"scheme of {system.name} induced by the {R.name}"
@@ -360,7 +359,7 @@ def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h,
     if not isinstance(lin, Linearization):
         raise InvalidInputError(f"fl_discretization: expected a Linearization as the second argument, got "
                                 f"{type(lin).__name__}")
-    _require_map(R, "fl_discretization")
+    require_map(R, "fl_discretization")
     if lin.system != system:
         raise InvalidInputError(f"fl_discretization: the linearization is of {lin.system.name}, "
                                 f"not of {system.name}")
