@@ -8,6 +8,7 @@ Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket conventio
 import importlib
 
 from . import errors, examples, flatness, grizzle, interop, maps, numeric, schemes, simulation
+from ._frozen import clear_caches
 from .flatness import forward_flatness_test
 from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
 from .grizzle import grizzle_test, kernel_distribution
@@ -39,7 +40,7 @@ __all__ = [
     "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",
     "linear_form", "linear_form_numeric", "grizzle", "grizzle_test", "interop", "kernel_distribution",
     "LinearLaw", "Trajectory", "global_error", "reference_trajectory", "plots", "widgets",
-    "discrete_system", "flatness", "forward_flatness_test",
+    "discrete_system", "flatness", "forward_flatness_test", "clear_caches",
 ]
 
 

@@ -13,8 +13,8 @@ def zero(mat):
     return all(sp.simplify(sp.cancel(e)) == 0 for e in sp.Matrix(mat))
 
 
-def test_paper_example_is_cached(paper):
-    assert fd.examples.paper_example() is paper
+def test_paper_example_is_cached():
+    assert fd.examples.paper_example() is fd.examples.paper_example()
 
 
 def test_plant(paper):

@@ -11,7 +11,7 @@ any length) and :func:`exp_sqrt_chain`.
 poles or a gain), for the explorers of :mod:`fldisc.widgets`.
 """
 
-from ._base import SCHEMES, Example, make_example
+from ._base import FACTORY_CACHE, SCHEMES, Example, make_example
 from .paper import paper_example
 from .process import curved_chain, exp_sqrt_chain, lander, two_masses, two_tanks
 from .robots import ball_and_beam, cart_pole, flexible_joint, two_link_arm
@@ -51,6 +51,6 @@ def gallery(linearizable_only: bool = False) -> dict:
     return {k: v for k, v in out.items() if v.is_linearizable or not linearizable_only}
 
 
-__all__ = ["Example", "GALLERY", "SCHEMES", "ball_and_beam", "cart_pole", "curved_chain", "exp_sqrt_chain",
+__all__ = ["FACTORY_CACHE", "Example", "GALLERY", "SCHEMES", "ball_and_beam", "cart_pole", "curved_chain", "exp_sqrt_chain",
            "flexible_joint", "gallery", "kinematic_car", "lander", "make_example", "paper_example", "pvtol",
            "two_link_arm", "two_masses", "two_tanks", "unicycle"]

@@ -11,12 +11,17 @@ import numpy as np
 import sympy as sp
 
 from .. import maps
+from .._frozen import Memo
 from ..errors import (DimensionError, DomainError, HorizonError, InvalidInputError, NonFiniteError,
                       StepSizeError)
 from ..linearization import FeedbackLaw, Linearization, linearize_by_outputs
 from ..schemes import euler_discretization, fl_discretization
 from ..systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
 from ..systems_general import InputExtension
+
+#: How many argument values each gallery function remembers its Example for (least recently
+#: used first out; :func:`fldisc.clear_caches` forgets them all).
+FACTORY_CACHE = 8
 
 #: The schemes an Example can build by name (see :meth:`Example.scheme`).
 SCHEMES = ("euler", "lifted forward", "lifted backward", "lifted midpoint")
@@ -97,6 +102,7 @@ class Example:
     poles: tuple = ()
     notes: str = ""
     angles: tuple = field(default=())
+    _memo: Memo = field(default_factory=Memo, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         x0 = np.array(self.x0, dtype=float)
@@ -132,8 +138,8 @@ class Example:
         Returns
         -------
         DiscreteSystem
-            An :class:`~fldisc.schemes.FLScheme` for the lifted kinds; remembered on the
-            extended system.
+            An :class:`~fldisc.schemes.FLScheme` for the lifted kinds; remembered on this
+            Example.
 
         Raises
         ------
@@ -158,13 +164,13 @@ class Example:
             raise InvalidInputError(f"{self.name}: scheme must be one of {SCHEMES}, got {kind!r}")
         h = self.h if h is None else h
         if kind == "euler":
-            return self.extended._memoized(("scheme", kind, h), lambda: euler_discretization(self.extended, h))
+            return self._memo.get(("scheme", kind, h), lambda: euler_discretization(self.extended, h))
         if self.linearization is None:
             raise InvalidInputError(f"{self.name} is not feedback linearizable: it has no {kind} scheme")
         R = {"lifted forward": maps.forward_euler_map, "lifted backward": maps.backward_euler_map,
              "lifted midpoint": maps.midpoint_map}[kind]()
-        return self.extended._memoized(("scheme", kind, h),
-                                       lambda: fl_discretization(self.extended, self.linearization, R, h))
+        return self._memo.get(("scheme", kind, h),
+                              lambda: fl_discretization(self.extended, self.linearization, R, h))
 
     def __repr__(self) -> str:
         return f"Example({self.name!r}: {self.description})"

@@ -8,10 +8,10 @@ from functools import lru_cache
 import sympy as sp
 
 from ..systems_general import NonlinearSystem, input_extension
-from ._base import Example, make_example
+from ._base import FACTORY_CACHE, Example, make_example
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def hovering_rotor(mass: float = 1.0, thrust: float = 1.0, drag: float = 0.5, gravity: float = 9.81) -> Example:
     """Vertical flight of a rotorcraft, in normalized units: altitude q, vertical speed q̇, rotor
     speed Ω > 0 as the input, m q̈ = cΩ² − m g − b q̇ (thrust coefficient c, linear drag b; the

@@ -7,10 +7,10 @@ from functools import lru_cache
 import sympy as sp
 
 from ..systems import ControlAffineSystem, DynamicCompensator, extend
-from ._base import Example, make_example
+from ._base import FACTORY_CACHE, Example, make_example
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def paper_example() -> Example:
     """Example 1 of the paper with its compensator u1 = μ1, u2 = w, dw/dt = μ2.
 
@@ -22,7 +22,7 @@ def paper_example() -> Example:
     Returns
     -------
     Example
-        Built once per process.
+        Built once and remembered (until :func:`fldisc.clear_caches`).
 
     Examples
     --------

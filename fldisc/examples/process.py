@@ -10,10 +10,10 @@ import sympy as sp
 
 from .._sym import as_count
 from ..systems import ControlAffineSystem
-from ._base import Example, make_example
+from ._base import FACTORY_CACHE, Example, make_example
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def two_tanks(c1: float = 0.5, c2: float = 0.4, level: float = 1.0) -> Example:
     """Two tanks in cascade with square-root (Torricelli) outflows: ẋ₁ = −c₁√x₁ + u,
     ẋ₂ = c₁√x₁ − c₂√x₂, levels x₁, x₂ > 0 (declared positive). The output x₂ − ℓ (the second
@@ -30,7 +30,7 @@ def two_tanks(c1: float = 0.5, c2: float = 0.4, level: float = 1.0) -> Example:
     Returns
     -------
     Example
-        Built once per argument values.
+        Remembered for the last ``FACTORY_CACHE`` argument values.
 
     Raises
     ------
@@ -54,7 +54,7 @@ def two_tanks(c1: float = 0.5, c2: float = 0.4, level: float = 1.0) -> Example:
                         description="two tanks in cascade with square-root outflows, set point as a parameter")
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def lander(g: float = 1.6, H: float = 10.0) -> Example:
     """A vertical lander whose state is called like fldisc's own step: altitude h and speed v,
     ḣ = v, v̇ = e^{−h/H}u − g (an engine whose thrust falls with the air density). Output h,
@@ -70,7 +70,8 @@ def lander(g: float = 1.6, H: float = 10.0) -> Example:
     Returns
     -------
     Example
-        Its scheme's step symbol is ``h_`` (h is taken); built once per argument values.
+        Its scheme's step symbol is ``h_`` (h is taken);
+        remembered for the last ``FACTORY_CACHE`` argument values.
 
     Raises
     ------
@@ -93,7 +94,7 @@ def lander(g: float = 1.6, H: float = 10.0) -> Example:
                         description="vertical lander; its altitude is a state named h")
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def two_masses(k: float = 1.0, k3: float = 0.5, m1: float = 1.0, m2: float = 1.0) -> Example:
     """Two masses joined by a hardening spring (force k d + k₃ d³, d = p₂ − p₁), the force u on
     the first: states p1, v1, p2, v2 (v1 is also the name fldisc would give a new input). The
@@ -109,7 +110,7 @@ def two_masses(k: float = 1.0, k3: float = 0.5, m1: float = 1.0, m2: float = 1.0
     Returns
     -------
     Example
-        Built once per argument values.
+        Remembered for the last ``FACTORY_CACHE`` argument values.
 
     Raises
     ------
@@ -134,7 +135,7 @@ def two_masses(k: float = 1.0, k3: float = 0.5, m1: float = 1.0, m2: float = 1.0
                         description="two masses and a hardening spring; states named p1, v1, p2, v2")
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def curved_chain(n: int = 4) -> Example:
     """An integrator chain ζ̇ᵢ = ζᵢ₊₁, ζ̇ₙ = u seen in curved coordinates named z1 … zn (the names
     fldisc gives linear coordinates): ζ = Φ(z) = (z₁, z₂ + z₁², …, zₙ + zₙ₋₁²), i.e.
@@ -149,7 +150,8 @@ def curved_chain(n: int = 4) -> Example:
     Returns
     -------
     Example
-        Its linear coordinates are named z_1, … (z1, … are taken); built once per n.
+        Its linear coordinates are named z_1, … (z1, … are taken);
+        remembered for the last ``FACTORY_CACHE`` values of n.
 
     Raises
     ------
@@ -180,7 +182,7 @@ def curved_chain(n: int = 4) -> Example:
                         description=f"an integrator chain of length {n} in curved coordinates named z1..z{n}")
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def exp_sqrt_chain() -> Example:
     """ẋ₁ = e^{x₁}x₂, ẋ₂ = √(1 + x₂²)x₃, ẋ₃ = u: a chain whose Φ = (x₁, e^{x₁}x₂, …) has a
     determinant e^{2x₁}√(1 + x₂²) that never vanishes (the singular set is empty).
@@ -188,7 +190,7 @@ def exp_sqrt_chain() -> Example:
     Returns
     -------
     Example
-        Built once.
+        Built once and remembered (until :func:`fldisc.clear_caches`).
 
     Examples
     --------

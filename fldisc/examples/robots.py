@@ -8,10 +8,10 @@ from functools import lru_cache
 import sympy as sp
 
 from ..systems import ControlAffineSystem
-from ._base import Example, make_example
+from ._base import FACTORY_CACHE, Example, make_example
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def flexible_joint(I: float = 1.0, J: float = 1.0, k: float = 20.0, MgL: float = 5.0) -> Example:
     """Spong's single-link robot with a flexible joint: link angle q₁, motor angle q₂,
     I q̈₁ + MgL sin q₁ + k(q₁ − q₂) = 0, J q̈₂ − k(q₁ − q₂) = u. Four physical parameters (link
@@ -30,7 +30,8 @@ def flexible_joint(I: float = 1.0, J: float = 1.0, k: float = 20.0, MgL: float =
     Returns
     -------
     Example
-        State (q₁, ω₁, q₂, ω₂), no compensator; built once per argument values.
+        State (q₁, ω₁, q₂, ω₂), no compensator;
+        remembered for the last ``FACTORY_CACHE`` argument values.
 
     Raises
     ------
@@ -73,7 +74,7 @@ def _arm_dynamics(q1, q2, d1, d2, m1, m2, l1, l2, g):
     return M, C + G
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def two_link_arm(m1: float = 1.0, m2: float = 1.0, l1: float = 1.0, l2: float = 1.0,
                  gravity: float = 9.81) -> Example:
     """A planar two-link arm in a vertical plane, fully actuated (torques τ₁, τ₂): state
@@ -91,7 +92,7 @@ def two_link_arm(m1: float = 1.0, m2: float = 1.0, l1: float = 1.0, l2: float = 
     Returns
     -------
     Example
-        State (q₁, q₂, q̇₁, q̇₂); built once per argument values.
+        State (q₁, q₂, q̇₁, q̇₂); remembered for the last ``FACTORY_CACHE`` argument values.
 
     Raises
     ------
@@ -125,7 +126,7 @@ def _not_linearizable(name, plant, params, x0, reference, description, notes, an
                    notes=notes, angles=tuple(angles))
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9.81) -> Example:
     """The cart-pole (an inverted pendulum on a cart): cart position p, pole angle θ from the
     upright, force F on the cart. With the cart mass M, the point mass m at distance l:
@@ -141,7 +142,8 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9
     Returns
     -------
     Example
-        With ``linearization`` and ``controller`` None, and ``notes``; built once per values.
+        With ``linearization`` and ``controller`` None, and ``notes``;
+        remembered for the last ``FACTORY_CACHE`` argument values.
 
     Examples
     --------
@@ -168,7 +170,7 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9
         "feedback on p or θ), or use an approximate or energy-based design.", (th,))
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def ball_and_beam(B: float = 0.7143, gravity: float = 9.81) -> Example:
     """The ball and beam of Hauser, Sastry & Kokotović (1992): ball position r on a beam at angle
     θ, the beam's angular acceleration u as input: r̈ = B(rθ̇² − g sin θ), θ̈ = u. Not static
@@ -187,7 +189,8 @@ def ball_and_beam(B: float = 0.7143, gravity: float = 9.81) -> Example:
     Returns
     -------
     Example
-        With ``linearization`` and ``controller`` None, and ``notes``; built once per values.
+        With ``linearization`` and ``controller`` None, and ``notes``;
+        remembered for the last ``FACTORY_CACHE`` argument values.
 
     Examples
     --------

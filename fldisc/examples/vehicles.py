@@ -9,10 +9,10 @@ from functools import lru_cache
 import sympy as sp
 
 from ..systems import ControlAffineSystem, DynamicCompensator, extend
-from ._base import Example, make_example
+from ._base import FACTORY_CACHE, Example, make_example
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def pvtol(epsilon: float = 0.1, gravity: float = 1.0) -> Example:
     """The planar vertical take-off and landing aircraft (Hauser, Sastry & Meyer 1992), in
     normalized units.
@@ -34,7 +34,8 @@ def pvtol(epsilon: float = 0.1, gravity: float = 1.0) -> Example:
     Returns
     -------
     Example
-        Extended state (x, z, θ, ẋ, ż, θ̇, ζ₁, ζ₂); built once per argument values.
+        Extended state (x, z, θ, ẋ, ż, θ̇, ζ₁, ζ₂);
+        remembered for the last ``FACTORY_CACHE`` argument values.
 
     Raises
     ------
@@ -69,7 +70,7 @@ def pvtol(epsilon: float = 0.1, gravity: float = 1.0) -> Example:
                         angles=(th,))
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def unicycle() -> Example:
     """The unicycle (a wheeled robot): ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω, with an integrator on the
     speed (v̇ = a), inputs (a, ω) and linearizing outputs (x, y); Φ = (x, v cos θ, y, v sin θ),
@@ -78,7 +79,7 @@ def unicycle() -> Example:
     Returns
     -------
     Example
-        Extended state (x, y, θ, v); built once.
+        Extended state (x, y, θ, v); built once and remembered (until :func:`fldisc.clear_caches`).
 
     Examples
     --------
@@ -101,7 +102,7 @@ def unicycle() -> Example:
                         angles=(th,))
 
 
-@lru_cache(maxsize=None)
+@lru_cache(maxsize=FACTORY_CACHE)
 def kinematic_car(L: float = 1.0) -> Example:
     """The kinematic car (front-wheel steering, wheelbase L as a parameter): ẋ = v cos θ,
     ẏ = v sin θ, θ̇ = (v/L) tan φ, φ̇ = ω, with two integrators on the speed (v̇ = a, ȧ = j),
@@ -116,7 +117,7 @@ def kinematic_car(L: float = 1.0) -> Example:
     Returns
     -------
     Example
-        Extended state (x, y, θ, φ, v, a); built once per L.
+        Extended state (x, y, θ, φ, v, a); remembered for the last ``FACTORY_CACHE`` values of L.
 
     Raises
     ------

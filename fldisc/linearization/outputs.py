@@ -109,7 +109,8 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     Returns
     -------
     Linearization
-        Computed once per system and outputs (remembered on the system).
+        Remembered on the system: the relative degrees once per outputs and operating point
+        (``at`` and ``params``), the linearization once per outputs and relative degrees.
 
     Raises
     ------
@@ -164,8 +165,12 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     point = None if at is None else as_point(system.x, at, "at", "linearize_by_outputs")
     pp = param_point(system.params, params, "linearize_by_outputs")
     near = None if point is None else {**point, **pp}
+    ys = tuple(ys)
+    where = None if near is None else tuple(near.items())
     with Budget(f"linearize_by_outputs({system.name})", progress, timeout, total=len(ys) + 2) as budget:
-        lin = system._memoized(("linearization", tuple(ys)), lambda: _linearize(system, tuple(ys), near, budget))
+        degrees = system._memoized(("relative degrees", ys, where), lambda: _degrees(system, ys, near, budget))
+        budget.step("Φ, α and β")
+        lin = system._memoized(("linearization", ys, degrees), lambda: _linearization(system, ys, degrees))
     if point is not None:
         if pp or not system.params:
             lin.check_regular(at, params)
@@ -174,7 +179,9 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     return lin
 
 
-def _linearize(system: ControlAffineSystem, ys: tuple, near, budget: Budget) -> Linearization:
+def _degrees(system: ControlAffineSystem, ys: tuple, near, budget: Budget) -> tuple[int, ...]:
+    """The relative degrees of the outputs (decided near ``near``, generically when it is None),
+    or the error that says why they do not linearize the system."""
     x = system.x
     degrees, chains = [], []
     for y in ys:
@@ -197,6 +204,9 @@ def _linearize(system: ControlAffineSystem, ys: tuple, near, budget: Budget) -> 
             f"{system.name}: the decoupling matrix Γ = {gamma.tolist()} of the outputs {list(ys)} "
             f"is singular everywhere (det Γ ≡ 0): no vector relative degree; "
             + _compensator_hint(system, "a dynamic compensator (an integrator on an input) may help"))
-    budget.step("Φ, α and β")
+    return tuple(degrees)
+
+
+def _linearization(system: ControlAffineSystem, ys: tuple, degrees: tuple) -> Linearization:
     phi, gamma, alpha, beta = linearizing_formulas(system, ys, degrees)
     return Linearization(system, ys, degrees, phi, gamma, alpha, beta)
