@@ -1,12 +1,19 @@
-"""Trust on any system: the reproductions of issue "Trust on any system" (parameters, symbol
-hygiene, angles, no solve on the hot path, domains, the singular set, immutability), each with
-its correct answer, and every method of simulate agreeing on every gallery system."""
+"""Trust on any system: parameters, symbol hygiene, angles, ranks inside the domain, the singular
+set, immutability and the derived work each object keeps, and answers that are never vacuous,
+each shown on a small system with its correct answer."""
+
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
 import sympy as sp
 
 import fldisc as fd
+from fldisc._frozen import Memo
 from fldisc.errors import (DomainError, LeftDomainError, ParameterError, SingularPointError, SymbolClashError,
                            UndecidedError)
 
@@ -21,7 +28,7 @@ def pendulum_b():
     return fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [b]], [u], params=[b], name="P")
 
 
-# --- 1. parameters ----------------------------------------------------------------------------
+# --- parameters -------------------------------------------------------------------------------
 
 def test_parameters_reach_every_numeric_path(pendulum_b):
     P = pendulum_b
@@ -65,7 +72,7 @@ def test_a_missing_parameter_is_named(pendulum_b):
         fd.simulate(scheme, [0.3, 0.1], law, 0.01, 1.0, params={b: 2.0})
 
 
-# --- 2. symbol hygiene ------------------------------------------------------------------------
+# --- symbol hygiene ---------------------------------------------------------------------------
 
 def test_a_state_named_h_is_not_the_step():
     ex = fd.examples.lander()
@@ -128,7 +135,7 @@ def test_states_named_like_the_linear_coordinates():
     np.testing.assert_allclose(back, [0.2, 0.1, -0.3], atol=1e-13)
 
 
-# --- 3. angles never wrap --------------------------------------------------------------------
+# --- angles never wrap -----------------------------------------------------------------------
 
 def test_the_unicycle_angle_is_continuous_and_all_methods_agree():
     ex = fd.examples.unicycle()
@@ -170,7 +177,7 @@ def test_every_method_gives_the_same_trajectory(name):
             np.testing.assert_allclose(traj.x, runs[-1].x, rtol=0, atol=1e-9, err_msg=f"{name}, {kind}, {traj.method}")
 
 
-# --- 5. ranks inside the domain ----------------------------------------------------------------
+# --- ranks inside the domain -------------------------------------------------------------------
 
 def test_ranks_are_decided_inside_the_domain():
     s = fd.ControlAffineSystem([x1, x2], [sp.sqrt(x1 - 20) * x2, 0], [[0], [1]], [u], name="root")
@@ -194,7 +201,7 @@ def test_positive_states_are_sampled_positive():
         ex.linearization.check_regular([0.0, 0.5], params=ex.params)   # the boundary of the domain
 
 
-# --- 6. the singular set ----------------------------------------------------------------------
+# --- the singular set -------------------------------------------------------------------------
 
 def test_the_singular_set_lists_only_factors_that_can_vanish():
     assert fd.examples.exp_sqrt_chain().linearization.singular_set == ()
@@ -225,7 +232,7 @@ def test_a_point_on_the_singular_set_is_named_for_every_gallery_system():
             fd.simulate(ex.scheme("lifted forward"), point, ex.controller, T=ex.h, params=ex.params or None)
 
 
-# --- 8. immutability --------------------------------------------------------------------------
+# --- immutability, and derived work kept by its owner -----------------------------------------
 
 def test_examples_and_results_are_immutable(paper):
     with pytest.raises(ValueError):
@@ -246,7 +253,98 @@ def test_examples_and_results_are_immutable(paper):
         paper.controller.gain[0, 0] = 1.0
 
 
-# --- 7. no vacuous answers --------------------------------------------------------------------
+def test_an_examples_schemes_are_kept_by_the_example(paper):
+    assert paper.scheme() is paper.scheme("lifted forward", paper.h)
+    assert paper.scheme("euler", 0.02) is not paper.scheme("euler", 0.01)
+    P = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [b]], [u], params=[b], name="P")
+    first = fd.examples.make_example(P, [x1], [0.3, 0.0], params={b: 2.0}, h=0.05, T=1.0, poles=[-1, -2])
+    second = fd.examples.make_example(P, [x1], [0.3, 0.0], params={b: 3.0}, h=0.05, T=1.0, poles=[-1, -2])
+    assert first.linearization is second.linearization                  # same outputs, same degrees
+    assert first.scheme() is not second.scheme() and first.scheme() is first.scheme()
+
+
+def test_the_gallery_remembers_a_bounded_number_of_examples():
+    for name, factory in fd.examples.GALLERY.items():
+        assert factory.cache_info().maxsize == fd.examples.FACTORY_CACHE, name
+
+
+def test_relative_degrees_are_decided_for_each_operating_point():
+    """The relative degrees are decided near ``at`` for every new (at, params); the
+    linearization, which depends only on the outputs and the degrees, is shared."""
+    P = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [b]], [u], params=[b], name="P")
+    reports = []
+
+    def record(done, total, message):
+        reports.append(message)
+
+    def decided(**where):
+        reports.clear()
+        lin = fd.linearize_by_outputs(P, [x1], progress=record, **where)
+        return lin, any("relative degree" in m for m in reports)
+
+    generic, fresh = decided()
+    assert fresh
+    assert decided() == (generic, False)
+    assert decided(at=[0.1, 0.0]) == (generic, True)
+    assert decided(at=[0.1, 0.0]) == (generic, False)
+    assert decided(at=[0.1, 0.0], params={b: 2.0}) == (generic, True)
+    assert decided(at=[0.2, 0.0], params={b: 2.0}) == (generic, True)
+
+
+def test_a_memo_computes_each_key_once_across_threads():
+    memo, calls, barrier = Memo(), [], threading.Barrier(8)
+
+    def slow():
+        calls.append(1)
+        time.sleep(0.05)
+        return object()
+
+    def ask():
+        barrier.wait()
+        return memo.get("key", slow)
+
+    with ThreadPoolExecutor(8) as pool:
+        values = list(pool.map(lambda _: ask(), range(8)))
+    assert len(calls) == 1 and all(v is values[0] for v in values)
+    with pytest.raises(ZeroDivisionError):
+        memo.get("bad", lambda: 1 / 0)
+    assert len(memo) == 1 and memo.get("bad", lambda: 2) == 2      # a failure is not stored
+
+
+#: Run in a child process: clearing the caches of this one would make every later test rebuild
+#: the gallery.
+CLEAR_CACHES = """
+import sys
+import sympy as sp
+import fldisc as fd
+
+x1, x2, u = sp.symbols("x1 x2 u", real=True)
+b = sp.Symbol("b", positive=True)
+P = fd.ControlAffineSystem([x1, x2], [x2, -sp.sin(x1)], [[0], [b]], [u], params=[b], name="P")
+lin = fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0])
+ex = fd.examples.kinematic_car()
+scheme = ex.scheme("euler")
+fd.clear_caches()
+assert fd.examples.kinematic_car() is not ex
+assert ex.scheme("euler") is not scheme and ex.scheme("euler") is ex.scheme("euler")
+assert fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0]) is not lin
+fd.clear_caches()
+kept = [(name, value.__name__) for name, module in list(sys.modules.items())
+        if name.startswith("fldisc") and module is not None
+        for value in vars(module).values()
+        if hasattr(value, "cache_info") and str(getattr(value, "__module__", "")).startswith("fldisc")
+        and value.cache_info().currsize]
+assert not kept, kept
+print("cleared")
+"""
+
+
+def test_clear_caches_forgets_every_kept_value():
+    done = subprocess.run([sys.executable, "-c", CLEAR_CACHES], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0 and done.stdout.strip() == "cleared", done.stderr[-3000:]
+
+
+# --- no vacuous answers -----------------------------------------------------------------------
 
 def test_a_certificate_is_never_vacuous(paper):
     scheme = paper.scheme("lifted forward", h)
