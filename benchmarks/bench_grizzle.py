@@ -10,7 +10,7 @@ Each test runs in a fresh subprocess (so sympy's caches start cold), pinned to o
 time of ``fd.grizzle_test`` alone (building the scheme is not timed), the verdict and the number
 of steps. h stays symbolic (a positive Symbol named h, or dt for the lander, whose altitude is
 called h); the parameters stay generic. A run that exceeds ``timeout`` seconds is reported as
-"> timeout". Target of issue 8 (item 9): at most 10 s for every system with the default
+"> timeout". The target: at most 10 s for every system with the default
 (pointwise) method. With both methods the last column says whether they agree (verdict, the
 dimensions at every step and the failing pair).
 """

@@ -4,7 +4,7 @@ Repeatedly, an equation Φ_i(x) − z_i = 0 that holds a single remaining unknow
 polynomial of degree ≤ 2 in it is solved (one branch, or two — the ± of the square root), or an
 equation linear in an unknown whose coefficient involves no remaining unknown eliminates that
 unknown. The work is bounded by the number of equations (no Gröbner bases, no general solve);
-when neither step applies, Φ has no cheap closed form and None is returned. Used to start Newton's
+when neither step applies, Φ has no cheap closed form and None is returned. It starts Newton's
 method when it must find the preimage in a given component of the regular set (a large step of
 an unstable loop can land far from the previous state), and to print Φ⁻¹ for reading
 (:func:`branch_through`); every candidate is checked.

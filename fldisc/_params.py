@@ -151,28 +151,3 @@ def param_point(declared: Sequence[sp.Symbol], given, owner: str) -> dict:
         return {}
     vals = param_values(declared, given, owner)
     return {s: sp.nsimplify(v, rational=True) for s, v in zip(declared, vals)}
-
-
-def as_mapping(declared: Sequence[sp.Symbol], values: Sequence[float]) -> dict:
-    """The inverse of :func:`param_values`: {symbol: value}.
-
-    Parameters
-    ----------
-    declared : sequence of sympy Symbol
-    values : sequence of float
-        One value per declared parameter, in order.
-
-    Returns
-    -------
-    dict
-        {symbol: value} (pairs beyond the shorter sequence are dropped).
-
-    Examples
-    --------
-    >>> import sympy as sp
-    >>> from fldisc._params import as_mapping, param_values
-    >>> eps, L = sp.symbols("epsilon L")
-    >>> as_mapping([eps, L], param_values([eps, L], {"L": 2.5, "epsilon": 0.1}, "doc"))
-    {epsilon: 0.1, L: 2.5}
-    """
-    return dict(zip(declared, values))

@@ -11,6 +11,7 @@ import sympy as sp
 
 import fldisc as fd
 from fldisc import errors as E
+from fldisc.linearization import static
 
 BIB = Path(__file__).resolve().parent.parent / "book" / "references.bib"
 
@@ -22,8 +23,6 @@ def test_static_fl_test_stops_at_full_rank(monkeypatch):
     slow: rational trigonometric entries), and the steps 2, 3 record G_j = TX."""
     ex = fd.examples.two_link_arm()
     calls = []
-    from fldisc.linearization import static
-
     real_ad = static.ad
     monkeypatch.setattr(static, "ad", lambda *a, **k: calls.append(1) or real_ad(*a, **k))
     v = fd.static_fl_test(ex.system, method="symbolic")
@@ -33,7 +32,8 @@ def test_static_fl_test_stops_at_full_rank(monkeypatch):
 
 
 def test_static_fl_test_unchanged_below_full_rank():
-    """Example 1 extended: ranks 2, 4, 5, 5, 5 as before; the plant still fails at G_0."""
+    """Example 1 extended, where G_i reaches full rank n = 5 at i = 2: the ranks below it are
+    still computed (2, 4, then 5, 5, 5); the plant itself fails at G_0."""
     ex = fd.examples.paper_example()
     v = fd.static_fl_test(ex.extended)
     assert v and [s["rank"] for s in v.steps] == [2, 4, 5, 5, 5]

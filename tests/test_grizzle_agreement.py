@@ -84,7 +84,7 @@ def test_both_paths_agree_on_the_gallery_slow(name, kind, expected):
 @pytest.mark.parametrize("name", list(fd.examples.GALLERY))
 def test_every_lifted_scheme_holds_and_the_euler_verdicts(name):
     """The lifted forward scheme is linear in the chart Φ: it must pass, with the Kalman ranks of
-    the Brunovsky pair. The Euler verdicts (issue 9): linearizable except for PVTOL, Example 1
+    the Brunovsky pair. The Euler verdicts: linearizable except for PVTOL, Example 1
     and the systems that are not static feedback linearizable even in continuous time."""
     ex = fd.examples.GALLERY[name]()
     step = sp.Symbol("dt", positive=True) if name == "lander" else h

@@ -1,6 +1,6 @@
 """What both paths of Grizzle's test start from: the scheme in chart form, its symbols, the given
-parameter values and the operating point, all checked (issue 8, item 7: bad input is refused
-with an error that names the object and the point)."""
+parameter values and the operating point, all checked (bad input is refused with an error that
+names the object and the point)."""
 
 from __future__ import annotations
 
