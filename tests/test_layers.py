@@ -197,10 +197,11 @@ def arrows() -> dict[str, set[str]]:
         if imp.typing_only:
             continue
         target = owner_module(imp.target)
+        if target != imp.importer:
+            graph[imp.importer].add(target)
         parts = target.split(".")
-        for k in range(2, len(parts) + 1):
-            package = ".".join(parts[:k])
-            if package != imp.importer and not imp.importer.startswith(package + "."):
+        for package in (".".join(parts[:k]) for k in range(1, len(parts))):
+            if not imp.importer.startswith(package + "."):
                 graph[imp.importer].add(package)
     return graph
 
@@ -344,6 +345,13 @@ def test_relative_imports_resolve_to_modules():
     found = {(imp.target, imp.names) for imp in imports_of("fldisc.linearization.outputs")}
     assert ("fldisc._singular", ()) in found
     assert ("fldisc.linearization.transform", ("Linearization",)) in found
+
+
+def test_an_import_of_a_submodule_loads_its_package_first():
+    graph = arrows()
+    assert {"fldisc.simulation.laws", "fldisc.simulation"} <= graph["fldisc.interop"]
+    assert "fldisc.linearization" not in graph["fldisc.linearization.outputs"]    # its own package
+    assert "fldisc" not in graph["fldisc.interop"]
 
 
 def test_layers_follow_the_contract():
