@@ -33,6 +33,8 @@ class Memo:
     (1, None, 0)
     """
 
+    __slots__ = ("_values", "_key_locks", "_lock", "__weakref__")
+
     def __init__(self):
         self._values: dict = {}
         self._key_locks: dict = {}
