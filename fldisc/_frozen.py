@@ -3,7 +3,8 @@
 Attributes are set in ``__init__`` and never again. Derived work is kept by the object that owns
 it: as :func:`functools.cached_property` values (those write to the instance dictionary directly
 and still work), or, for work that takes arguments, in the object's :class:`Memo`, keyed by every
-argument. :func:`clear_caches` empties every memo and every module-level cache of fldisc.
+argument (:func:`memoized`, from any module). :func:`clear_caches` empties every memo and every
+module-level cache of fldisc.
 """
 
 from __future__ import annotations
@@ -98,7 +99,37 @@ class Frozen:
 
     def _memoized(self, key, compute):
         """``compute()``, remembered on this object under ``key`` (see :class:`Memo`)."""
-        return self.__dict__["_memo"].get(key, compute)
+        return memoized(self, key, compute)
+
+
+def memoized(owner, key, compute):
+    """``compute()``, remembered in the :class:`Memo` of ``owner`` (a :class:`Frozen` object, or
+    any object with a ``_memo``) under ``key``: how a module keeps derived work on an object of
+    another module.
+
+    Parameters
+    ----------
+    owner : Frozen
+        The object whose inputs the value derives from.
+    key : hashable
+        Every other input the value depends on.
+    compute : callable
+        Called without arguments, once per key.
+
+    Returns
+    -------
+    object
+
+    Examples
+    --------
+    >>> import sympy as sp, fldisc as fd
+    >>> from fldisc._frozen import memoized
+    >>> x, u = sp.symbols("x u", real=True)
+    >>> s = fd.ControlAffineSystem([x], [0], [[1]], [u])
+    >>> memoized(s, ("answer",), lambda: 42), memoized(s, ("answer",), lambda: 0)
+    (42, 42)
+    """
+    return owner.__dict__["_memo"].get(key, compute)
 
 
 def _module_caches():

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import sympy as sp
 
 from .. import _singular
+from .._frozen import memoized
 from .._params import param_point
 from .._sym import as_matrix, as_point, check_symbols
 from ..budget import Budget
@@ -168,9 +169,9 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     ys = tuple(ys)
     where = None if near is None else tuple(near.items())
     with Budget(f"linearize_by_outputs({system.name})", progress, timeout, total=len(ys) + 2) as budget:
-        degrees = system._memoized(("relative degrees", ys, where), lambda: _degrees(system, ys, near, budget))
+        degrees = memoized(system, ("relative degrees", ys, where), lambda: _degrees(system, ys, near, budget))
         budget.step("Φ, α and β")
-        lin = system._memoized(("linearization", ys, degrees), lambda: _linearization(system, ys, degrees))
+        lin = memoized(system, ("linearization", ys, degrees), lambda: _linearization(system, ys, degrees))
     if point is not None:
         if pp or not system.params:
             lin.check_regular(at, params)
