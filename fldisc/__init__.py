@@ -5,7 +5,10 @@ Feedback Linearizable Discretizations" (arXiv:2406.00982). Lie bracket conventio
 [a, b] = Db·a − Da·b, ad_f g = [f, g].
 """
 
+import importlib
+
 from . import errors, examples, flatness, grizzle, interop, maps, numeric, schemes, simulation
+from ._frozen import clear_caches
 from .flatness import forward_flatness_test
 from .geometry import Distribution, ad, jacobian, lie_bracket, lie_derivative
 from .grizzle import grizzle_test, kernel_distribution
@@ -37,7 +40,7 @@ __all__ = [
     "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",
     "linear_form", "linear_form_numeric", "grizzle", "grizzle_test", "interop", "kernel_distribution",
     "LinearLaw", "Trajectory", "global_error", "reference_trajectory", "plots", "widgets",
-    "discrete_system", "flatness", "forward_flatness_test",
+    "discrete_system", "flatness", "forward_flatness_test", "clear_caches",
 ]
 
 
@@ -45,7 +48,5 @@ def __getattr__(name):
     # fldisc.plots and fldisc.widgets need matplotlib (and, for the widget itself, ipywidgets):
     # they are imported on first use, so that ``import fldisc`` works without them.
     if name in ("plots", "widgets"):
-        import importlib
-
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'fldisc' has no attribute {name!r}")

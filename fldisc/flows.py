@@ -284,7 +284,7 @@ def flow(system, x0, u, t0, t1, pv, rtol, atol):
     >>> round(hit[0], 6), hit[2]
     (0.25, 'reaches the boundary x = 0 of its declared domain x > 0 (x is declared positive)')
     """
-    rhs = system._rhs_scalar
+    rhs = system.rhs_scalar
     events = domain_events(system, pv)
     try:
         with np.errstate(all="ignore"):

@@ -15,7 +15,6 @@ map R_Φ (θ-family): :class:`~fldisc.schemes.FLScheme`, built by :func:`fl_disc
 
 from __future__ import annotations
 
-
 import numpy as np
 import sympy as sp
 from scipy.signal import cont2discrete
@@ -24,6 +23,7 @@ from .._sym import residual_is_zero
 from ..errors import InvalidInputError, UndecidedError
 from ..linearization.formulas import check_at_points, exact_value
 from ..maps import AffineMap, DiscretizationMap, require_discretization_map
+from ..maps.base import require_map
 from ..systems import ControlAffineSystem
 from ._linear_side import subs_vector
 from .discrete import DiscreteSystem, check_step, suffixed
@@ -106,41 +106,6 @@ def identically_zero(mat) -> bool:
     if check is not None and not check.holds and (check.exact or check.worst > 1e-10):
         return False
     return residual_is_zero(mat)[0]
-
-
-def require_map(R, owner: str) -> DiscretizationMap:
-    """``R`` itself when it is a :class:`~fldisc.maps.DiscretizationMap`.
-
-    Parameters
-    ----------
-    R : object
-    owner : str
-        Named in the message.
-
-    Returns
-    -------
-    DiscretizationMap
-
-    Raises
-    ------
-    InvalidInputError
-        When R is not a DiscretizationMap.
-
-    Examples
-    --------
-    >>> import fldisc as fd
-    >>> from fldisc.schemes.base import require_map
-    >>> require_map(fd.midpoint_map(), "doc").name
-    'midpoint map'
-    >>> require_map(0.5, "doc")
-    Traceback (most recent call last):
-    ...
-    fldisc.errors.InvalidInputError: doc: expected a DiscretizationMap (e.g. fd.forward_euler_map()), got float 0.5
-    """
-    if not isinstance(R, DiscretizationMap):
-        raise InvalidInputError(f"{owner}: expected a DiscretizationMap (e.g. fd.forward_euler_map()), "
-                                f"got {type(R).__name__} {R!r:.60}")
-    return R
 
 
 def induced_parts(system, R: DiscretizationMap, hs: sp.Symbol) -> dict:

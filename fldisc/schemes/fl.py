@@ -25,7 +25,8 @@ from ..maps import AffineMap, DiscretizationMap, lift_map, require_discretizatio
 from ..numeric import compile_matrix
 from ..verdict import Verdict
 from ._linear_side import subs_vector
-from .base import induced_parts, linear_form, linear_form_numeric, require_map
+from ..maps.base import require_map
+from .base import induced_parts, linear_form, linear_form_numeric
 from .discrete import DiscreteSystem, SchemeNumeric, check_step, step_value
 
 #: The numeric certificate accepts a relative residual up to this.

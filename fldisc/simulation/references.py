@@ -314,7 +314,7 @@ def _continuous(sys, law: RefLaw, signs, x0, t, rtol, atol, pv):
         def fun(_, y):
             return rhs(y.tolist(), kv)
     else:
-        open_rhs = sys._rhs_scalar
+        open_rhs = sys.rhs_scalar
 
         def fun(t, y):
             return open_rhs(y.tolist(), tuple(map(float, law(y, pv, t))), pv)
