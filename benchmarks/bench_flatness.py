@@ -54,7 +54,7 @@ t, c = time.perf_counter(), time.process_time()
 v = fd.forward_flatness_test(scheme, method=method)
 dt, dc = time.perf_counter() - t, time.process_time() - c
 print(json.dumps({"time": dt, "cpu": dc, "holds": bool(v), "static": bool(v.static),
-                  "dims": [s.dim_delta for s in v.steps]}))
+                  "dims": [s.dim for s in v.steps]}))
 """
 
 GALLERY = ["paper Example 1", "PVTOL", "unicycle", "kinematic car", "cart-pole", "ball and beam",

@@ -88,10 +88,10 @@ CASES = {
     "monod fl_discretization midpoint": ("l = lin(); out, wall, cpu = timed(lambda: fd.fl_discretization("
                                          "monod, l, fd.midpoint_map(), 0.1)); res = out.is_explicit"),
     "monod certificate numeric": ("l = lin(); s = fd.fl_discretization(monod, l, fd.midpoint_map(), 0.1); "
-                                  "out, wall, cpu = timed(lambda: s.certificate(at=[0.3, 1.0], params=values)); "
+                                  "out, wall, cpu = timed(lambda: s.verify(at=[0.3, 1.0], params=values)); "
                                   "res = bool(out)"),
     "monod certificate symbolic": ("l = lin(); s = fd.fl_discretization(monod, l, fd.midpoint_map(), 0.1); "
-                                   "out, wall, cpu = timed(lambda: s.certificate(at=[0.3, 1.0], params=values, "
+                                   "out, wall, cpu = timed(lambda: s.verify(at=[0.3, 1.0], params=values, "
                                    "method='symbolic')); res = bool(out)"),
 }
 for n in (10, 15):

@@ -36,15 +36,10 @@ scheme = ex.scheme(kind, step)
 t, c = time.perf_counter(), time.process_time()
 v = fd.grizzle_test(scheme, method=method)
 dt, dc = time.perf_counter() - t, time.process_time() - c
-sig = [(s.dim_Delta, s.dim_sum, s.dim_intersection, s.dim_D_next,
-        None if s.sum_involutive is None else bool(s.sum_involutive)) for s in v.steps]
+sig = [(s.dim, s.dim_sum, s.dim_intersection, s.dim_next,
+        None if s.involutive is None else bool(s.involutive)) for s in v.steps]
 w = v.witness
-if w is None:
-    wit = None
-elif hasattr(w, "keys"):
-    wit = [w["step"], list(w["fields"]) if "fields" in w else w.get("dim")]
-else:
-    wit = str(w)
+wit = None if w is None else [w.kind, w.step, list(w.pair) or w.dim]
 print(json.dumps({"time": dt, "cpu": dc, "holds": bool(v), "steps": len(v.steps), "sig": sig, "witness": wit}))
 """
 

@@ -119,8 +119,8 @@ def _setup(family: str, n: int):
         scheme = _scheme(fd, lin, h)
         if family.startswith("monod"):  # numeric checks need the constants, and a regular point
             values = {"mu_m": 1, "K_s": sp.Rational(1, 2), "Y": sp.Rational(1, 2), "S_f": 2}
-            return lambda: scheme.certificate(at=[0.3, 1.0], params=values), "verdict"
-        return lambda: scheme.certificate(), "verdict"
+            return lambda: scheme.verify(at=[0.3, 1.0], params=values), "verdict"
+        return lambda: scheme.verify(), "verdict"
     raise ValueError(family)  # pragma: no cover
 
 
@@ -131,8 +131,8 @@ def _child(family: str, n: int) -> None:
     dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     answer = ("holds" if out else "fails") if kind == "verdict" else kind
     if kind == "verdict" and family.endswith("static") and out.witness is not None \
-            and not isinstance(out.witness, tuple):
-        answer += f" at G_{out.witness['i']} {tuple(out.witness.get('pair', ()))}"
+            and out.witness.kind == "bracket":
+        answer += f" at G_{out.witness.step} {out.witness.pair}"
     print(f"RESULT {cpu:.4f} {dt:.4f} {answer}", flush=True)
 
 

@@ -14,13 +14,13 @@ from .linearization import (FeedbackLaw, Linearization, brunovsky, linearize_by_
 from .linearization.output_search import (OutputSearch, check_linearizing_output, find_linearizing_output,
                                           output_codistribution)
 from .maps import (AffineMap, DiscretizationMap, LiftedMap, backward_euler_map, forward_euler_map,
-                   is_discretization_map, is_symmetric, lift_map, midpoint_map, theta_map)
+                   discretization_map_test, is_symmetric, lift_map, midpoint_map, theta_map)
 from .schemes import (DiscreteSystem, FLScheme, discrete_system, euler_discretization,
                       fl_discretization, induced_scheme, linear_form, linear_form_numeric)
 from .systems import ControlAffineSystem, DynamicCompensator, ExtendedSystem, extend
 from .systems_general import InputExtension, NonlinearSystem, input_extension
 from .simulation import LinearLaw, Trajectory, global_error, reference_trajectory, simulate
-from .verdict import Verdict
+from .verdict import Step, Verdict, Witness
 
 __version__ = "0.1.0"
 
@@ -30,10 +30,10 @@ __all__ = [
     "Distribution", "ad", "jacobian", "lie_bracket", "lie_derivative",
     "FeedbackLaw", "Linearization", "brunovsky", "linearize_by_outputs", "relative_degree",
     "static_fl_test", "OutputSearch", "check_linearizing_output", "find_linearizing_output",
-    "output_codistribution", "Verdict", "errors", "examples", "maps", "numeric", "schemes", "simulate",
+    "output_codistribution", "Step", "Verdict", "Witness", "errors", "examples", "maps", "numeric", "schemes", "simulate",
     "simulation",
     "AffineMap", "DiscretizationMap", "LiftedMap", "backward_euler_map", "forward_euler_map",
-    "is_discretization_map", "is_symmetric", "lift_map", "midpoint_map", "theta_map",
+    "discretization_map_test", "is_symmetric", "lift_map", "midpoint_map", "theta_map",
     "DiscreteSystem", "FLScheme", "euler_discretization", "fl_discretization", "induced_scheme",
     "linear_form", "linear_form_numeric", "grizzle", "grizzle_test", "interop", "kernel_distribution",
     "LinearLaw", "Trajectory", "global_error", "reference_trajectory", "plots", "widgets",

@@ -27,8 +27,8 @@ def test_parameters_reach_every_numeric_path(pendulum_b):
     P = pendulum_b
     lin = fd.linearize_by_outputs(P, [x1])
     scheme = fd.fl_discretization(P, lin, fd.forward_euler_map(), h)
-    assert scheme.certificate(params={b: 2.0})
-    assert scheme.certificate(params={"b": 0.5}, at=[0.3, -0.1])
+    assert scheme.verify(params={b: 2.0})
+    assert scheme.verify(params={"b": 0.5}, at=[0.3, -0.1])
     assert fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0]) is lin          # generic b
     assert fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0], params={b: 2}) is lin
     K = [[-1.0, -2.0]]
@@ -49,7 +49,7 @@ def test_a_missing_parameter_is_named(pendulum_b):
     P = pendulum_b
     lin = fd.linearize_by_outputs(P, [x1])
     scheme = fd.fl_discretization(P, lin, fd.forward_euler_map(), h)
-    for call in (lambda: scheme.certificate(), lambda: lin.check_regular([0.1, 0.0]),
+    for call in (lambda: scheme.verify(), lambda: lin.check_regular([0.1, 0.0]),
                  lambda: fd.simulate(scheme, [0.3, 0.1], fd.LinearLaw([[-1, -2]], lin), 0.01, 1.0),
                  lambda: lin.controller([[-1, -2]]), lambda: lin.phi_numeric([0.1, 0.2])):
         with pytest.raises(ParameterError, match="parameter.*b"):
@@ -251,7 +251,7 @@ def test_examples_and_results_are_immutable(paper):
 def test_a_certificate_is_never_vacuous(paper):
     scheme = paper.scheme("lifted forward", h)
     with pytest.raises(fd.errors.InvalidInputError, match="samples"):
-        scheme.certificate(samples=0)
-    zero = scheme.certificate(feedback=lambda xi, v: np.zeros(2), at=paper.x0)
+        scheme.verify(samples=0)
+    zero = scheme.verify(feedback=lambda xi, v: np.zeros(2), at=paper.x0)
     assert not zero and zero.witness is not None
-    assert scheme.certificate(at=paper.x0, samples=1)
+    assert scheme.verify(at=paper.x0, samples=1)

@@ -1,4 +1,4 @@
-"""The linearizing discrete compensator of a flat output: construction, certificate, loops."""
+"""The linearizing discrete compensator of a flat output: construction, verification, loops."""
 
 import numpy as np
 import pytest
@@ -19,7 +19,7 @@ def test_unicycle_plant_needs_one_delay_on_the_speed():
     ex, d = _unicycle()
     c = flat_compensator(d, ex.system.x[:2])
     assert isinstance(c, FlatCompensator) and c.delays == (1, 0) and c.kappa == (2, 2)
-    assert c.certificate() and c.certificate("symbolic")
+    assert c.verify() and c.verify("symbolic")
 
 
 def test_the_closed_loop_is_a_chain_of_delays_at_random_points():
@@ -38,8 +38,8 @@ def test_car_with_its_parameter():
     d = fd.euler_discretization(ex.system, ex.h)
     c = flat_compensator(d, ex.system.x[:2], params=dict(ex.params))
     assert sum(c.kappa) == d.n + sum(c.delays)
-    assert c.certificate(params=dict(ex.params))
-    assert c.certificate()  # L generic: drawn at each point
+    assert c.verify(params=dict(ex.params))
+    assert c.verify()  # L generic: drawn at each point
     with pytest.raises(ParameterError, match="L"):
         c.coordinates(np.ones(d.n + sum(c.delays)))
     assert c.coordinates(np.ones(d.n + sum(c.delays)), params={"L": 2.0}).shape == (6,)
@@ -50,14 +50,14 @@ def test_single_input_chain_needs_no_delay():
     sys = fd.ControlAffineSystem([h, v1, z1], [v1, z1, 0], [[0], [0], [1]], [u], name="ours")
     d = fd.euler_discretization(sys, 0.1)
     c = flat_compensator(d, [h])
-    assert c.delays == (0,) and c.kappa == (3,) and c.certificate("symbolic")
+    assert c.delays == (0,) and c.kappa == (3,) and c.verify("symbolic")
 
 
 def test_the_discrete_system_of_the_core_example():
     x1, x2, x3, u1, u2 = sp.symbols("x1 x2 x3 u1 u2", real=True)
     d = fd.discrete_system([x1, x2, x3], [u1, u2], [x1 + u1, x2 + x3 * u1, x3 + u2])
     c = flat_compensator(d, [x1, x2])
-    assert sum(c.delays) >= 1 and c.certificate() and c.certificate("symbolic")
+    assert sum(c.delays) >= 1 and c.verify() and c.verify("symbolic")
 
 
 def test_closed_loop_on_the_plant_equals_the_lifted_scheme():
@@ -93,7 +93,7 @@ def test_bad_input():
         prolong(d, (1,))
     c = flat_compensator(d, [x, y])
     with pytest.raises(InvalidInputError):
-        c.certificate("magic")
+        c.verify("magic")
 
 
 def test_prolongation_shifts_the_held_inputs():
@@ -106,7 +106,7 @@ def test_prolongation_shifts_the_held_inputs():
 def test_operating_state_of_the_plant_is_accepted():
     ex, d = _unicycle()
     c = flat_compensator(d, ex.system.x[:2], at=[0.0, 0.0, 0.3])
-    assert c.delays == (1, 0) and c.certificate(at=[0.0, 0.0, 0.3])
+    assert c.delays == (1, 0) and c.verify(at=[0.0, 0.0, 0.3])
 
 
 def test_zoh_model_is_exact_for_example_1_and_truncated_when_asked():
@@ -150,12 +150,12 @@ def test_the_compensator_is_immutable():
     assert "relative degrees [2, 2]" in repr(c)
 
 
-def test_certificate_reports_progress():
+def test_verify_reports_progress():
     ex, d = _unicycle()
     c = flat_compensator(d, ex.system.x[:2])
     seen = []
-    assert c.certificate(points=3, progress=lambda done, total, msg: seen.append(msg))
+    assert c.verify(points=3, progress=lambda done, total, msg: seen.append(msg))
     assert len(seen) >= 3 and "random point" in seen[0]
     seen.clear()
-    assert c.certificate("symbolic", progress=lambda done, total, msg: seen.append(msg))
+    assert c.verify("symbolic", progress=lambda done, total, msg: seen.append(msg))
     assert seen and "shift" in seen[0]

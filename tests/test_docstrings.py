@@ -245,7 +245,7 @@ def test_raises_names_real_exceptions(qual, obj, kind):
 
 def test_the_surface_is_covered():
     names = {q for q, _, _ in TARGETS}
-    assert {"fldisc.simulate", "fldisc.ControlAffineSystem.param_values", "fldisc.FLScheme.certificate",
+    assert {"fldisc.simulate", "fldisc.ControlAffineSystem.param_values", "fldisc.FLScheme.verify",
             "fldisc.examples.Example.scheme", "fldisc.simulation.TrackingLaw.offsets",
             "fldisc.simulation.kernel.Kernel.closed_loop"} <= names
     assert len(TARGETS) > 150

@@ -12,13 +12,13 @@ from hypothesis import assume, given, settings, strategies as st
 import fldisc as fd
 from fldisc.errors import (DimensionError, ForeignSymbolError, InvalidInputError,
                            StandingAssumptionError, TimeLimitError)
-from fldisc.flatness import FlatnessStep, FlatnessVerdict
+from fldisc.flatness import FlatnessVerdict
 
 h = sp.Symbol("h", positive=True)
 
 
 def dims(v):
-    return [s.dim_delta for s in v.steps]
+    return [s.dim for s in v.steps]
 
 
 # --- linear systems: the dimensions are Kalman's ranks ------------------------------------------
@@ -82,7 +82,7 @@ def test_linear_dual_path_has_kalmans_ranks():
     B = np.array([[0], [0], [1], [0]], dtype=float)
     v = fd.forward_flatness_test(linear_system(A, B), method="dual")
     assert dims(v) == kalman_dims(A, B) == [1, 2, 3, 3]
-    assert not v and v.witness == {"step": 4, "dim": 3}
+    assert not v and v.witness == fd.Witness("flatness", "stops growing", step=4, dim=3)
 
 
 # --- systems whose verdict is proved by hand ----------------------------------------------------
@@ -115,7 +115,8 @@ def test_chained_form_flat_output_by_hand():
     for method in ("pointwise", "dual"):
         v = fd.forward_flatness_test(d, method=method)
         assert v and not v.static, v.reason
-        assert v.steps == (FlatnessStep(1, 1, 1, False, 2), FlatnessStep(2, 3, 3, True, 3))
+        assert v.steps == (fd.Step("flatness", 1, 1, dim_projectable=1, dim_with_inputs=2, projectable=False),
+                           fd.Step("flatness", 2, 3, dim_projectable=3, dim_with_inputs=3, projectable=True))
     assert not fd.grizzle_test(d)
 
 
@@ -141,7 +142,7 @@ def test_scaling_system_is_not_flat():
         v = fd.forward_flatness_test(d, method=method)
         assert not v and not v.static
         assert dims(v) == [1, 1] and all(s.projectable for s in v.steps)
-        assert v.witness == {"step": 2, "dim": 1}
+        assert v.witness == fd.Witness("flatness", "stops growing", step=2, dim=1)
 
 
 def test_single_input_forward_flat_iff_static():
@@ -166,7 +167,7 @@ def test_paper_example_euler_schemes():
     ex = fd.examples.paper_example()
     ext = fd.forward_flatness_test(fd.euler_discretization(ex.extended, h))
     plant = fd.forward_flatness_test(fd.euler_discretization(ex.system, h))
-    assert not ext and dims(ext) == [2, 3, 3] and ext.witness == {"step": 3, "dim": 3}
+    assert not ext and dims(ext) == [2, 3, 3] and ext.witness == fd.Witness("flatness", "stops growing", step=3, dim=3)
     assert [s.projectable for s in ext.steps] == [True, False, False]
     assert not plant and dims(plant) == [1, 2, 2]
     lifted = fd.forward_flatness_test(ex.scheme("lifted forward", h))
@@ -185,7 +186,7 @@ def test_verdict_fields():
     not_flat = fd.forward_flatness_test(fd.discrete_system([x1, x2], [u], [x1 + u, x2 + u]))
     assert not not_flat and not_flat.flat_output is None
     with pytest.raises(AttributeError):
-        v.steps[0].dim_delta = 3
+        v.steps[0].dim = 3
     dual = fd.forward_flatness_test(d, method="dual")
     assert dual.method == "dual" and "symbolically" in dual.guarantee
     assert dual.steps == v.steps
@@ -252,7 +253,7 @@ def test_discrete_system_is_a_discrete_system():
     d = fd.discrete_system([x1, x2], [u1], [x1 + a * x2, x2 + u1], params=[a], name="shift")
     assert isinstance(d, fd.DiscreteSystem) and d.is_explicit and d.params == (a,)
     assert d.step([1, 2], [3], params={"a": 0.5}).tolist() == [2.0, 5.0]
-    assert fd.grizzle_test(d) and [s.dim_D_next for s in fd.grizzle_test(d).steps] == [1, 2]
+    assert fd.grizzle_test(d) and [s.dim_next for s in fd.grizzle_test(d).steps] == [1, 2]
     assert d.h not in d.F.free_symbols
 
 
@@ -291,7 +292,7 @@ def test_dimension_drop_at_the_operating_point():
     d = fd.discrete_system([x1, x2], [u], [u, x1 * x2])
     assert fd.forward_flatness_test(d).static
     v = fd.forward_flatness_test(d, at=[0.5, 0])
-    assert not v and v.witness["step"] == 2 and v.witness["dim"] == 1
+    assert not v and v.witness.step == 2 and v.witness.dim == 1
     assert fd.forward_flatness_test(d, at=[0.5, 1.0])
 
 

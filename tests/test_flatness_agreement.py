@@ -63,7 +63,7 @@ def check_grizzle(s, v):
     g = fd.grizzle_test(s)
     assert bool(v.static) == bool(g), (v.static.reason, g.reason)
     if g:
-        assert [st.dim_delta for st in v.steps] == [st.dim_D_next for st in g.steps]
+        assert [st.dim for st in v.steps] == [st.dim_next for st in g.steps]
 
 
 @pytest.mark.parametrize("name, kind, flat, static", FAST, ids=[f"{a}-{b}" for a, b, *_ in FAST])
@@ -97,11 +97,11 @@ def test_paper_appendix_delta_1():
     the pointwise verdict builds the same objects symbolically on access."""
     ex = fd.examples.paper_example()
     v = fd.forward_flatness_test(fd.euler_discretization(ex.extended, h))
-    assert v.steps[0].dim_delta == 2 and v.steps[0].projectable
+    assert v.steps[0].dim == 2 and v.steps[0].projectable
     P1 = sp.Matrix([[1, 0, 0, 0, 0], [0, 1, 0, 0, 0], [0, 0, 0, 1, 0]])
     assert v.codistributions[0] == P1
     assert v.distributions[0] == sp.Matrix([[0, 0], [0, 0], [1, 0], [0, 0], [0, 1]])
-    assert [P.rows for P in v.codistributions] == [5 - s.dim_delta for s in v.steps]
+    assert [P.rows for P in v.codistributions] == [5 - s.dim for s in v.steps]
 
 
 def random_map(seed):

@@ -27,19 +27,19 @@ def test_static_fl_test_stops_at_full_rank(monkeypatch):
     real_ad = static.ad
     monkeypatch.setattr(static, "ad", lambda *a, **k: calls.append(1) or real_ad(*a, **k))
     v = fd.static_fl_test(ex.system, method="symbolic")
-    assert v and [s["rank"] for s in v.steps] == [2, 4, 4, 4] and len(calls) == 2   # ad_f g_1, ad_f g_2
-    assert all(bool(s["involutive"]) for s in v.steps[:3])
-    assert v.steps[2]["fields"] == v.steps[1]["fields"]
+    assert v and [s.dim for s in v.steps] == [2, 4, 4, 4] and len(calls) == 2   # ad_f g_1, ad_f g_2
+    assert all(bool(s.involutive) for s in v.steps[:3])
+    assert v.steps[2].fields == v.steps[1].fields
 
 
 def test_static_fl_test_unchanged_below_full_rank():
     """Example 1 extended: ranks 2, 4, 5, 5, 5 as before; the plant still fails at G_0."""
     ex = fd.examples.paper_example()
     v = fd.static_fl_test(ex.extended)
-    assert v and [s["rank"] for s in v.steps] == [2, 4, 5, 5, 5]
+    assert v and [s.dim for s in v.steps] == [2, 4, 5, 5, 5]
     assert fd.static_fl_test(ex.extended, at=ex.x0)
     w = fd.static_fl_test(ex.system)
-    assert not w and w.witness["i"] == 0
+    assert not w and w.witness.step == 0
 
 
 # --- references -------------------------------------------------------------------------------
@@ -101,7 +101,7 @@ def test_an_initial_condition_on_the_singular_set_is_named(name):
             fd.simulate(ex.scheme(kind), point, ex.controller, T=10 * ex.h, params=params)
         assert "initial condition" in str(info.value)
     with pytest.raises(E.SingularPointError, match="singular set"):
-        ex.scheme("lifted forward").certificate(at=point, params=params)
+        ex.scheme("lifted forward").verify(at=point, params=params)
 
 
 def test_the_tanks_boundary_is_outside_the_domain():

@@ -40,8 +40,8 @@ def lifted_verdict(paper, lifted):
 def test_euler_scheme_fails_at_step_one(euler_verdict):
     v = euler_verdict
     assert not v
-    assert v.witness["step"] == 1
-    assert v.witness["fields"] == ("D1,1", "K1")
+    assert v.witness.step == 1
+    assert v.witness.pair == ("D1,1", "K1")
     assert "Δ_1 + K is not involutive" in v.reason and "pointwise" in v.reason and "2^61" in v.reason
     assert [s.i for s in v.steps] == [0, 1]
 
@@ -54,13 +54,13 @@ def test_euler_witness_really_leaves_the_distribution(paper, euler, euler_verdic
     K = fd.kernel_distribution(euler)
     S = (step.Delta + K).matrix
     coords = paper.extended.x + paper.extended.u
-    bracket = fd.lie_bracket(w["a"], w["b"], coords)
-    assert sp.simplify(bracket - w["bracket"]) == sp.zeros(7, 1)
-    assert all(v.is_Rational for v in w["point"].values()) and w["point"][h] > 0
-    assert rank_at(S.row_join(bracket), w["point"]) == rank_at(S, w["point"]) + 1
-    assert w["value"] == bracket.subs(w["point"]) and w["value"] != sp.zeros(7, 1)
+    bracket = fd.lie_bracket(w.a, w.b, coords)
+    assert sp.simplify(bracket - w.bracket) == sp.zeros(7, 1)
+    assert all(v.is_Rational for v in w.point.values()) and w.point[h] > 0
+    assert rank_at(S.row_join(bracket), w.point) == rank_at(S, w.point) + 1
+    assert w.value == bracket.subs(w.point) and w.value != sp.zeros(7, 1)
     # the bordered determinant the book prints
-    det = sp.factor(S.row_join(w["bracket"]).det())
+    det = sp.factor(S.row_join(w.bracket).det())
     x1, x2, x3, x4, ww = paper.extended.x
     assert sp.expand(det - 2 * h**7 * (1 - h * ww**2) * (1 + x3 - ww * x4)) == 0
 
@@ -68,11 +68,11 @@ def test_euler_witness_really_leaves_the_distribution(paper, euler, euler_verdic
 def test_appendix_objects(paper, euler, euler_verdict):
     """Δ₀ ∩ K = 0, D₁ = span{∂x3, ∂w} (the appendix's Δ₁ up to the factor h), and the kernel."""
     s0 = euler_verdict.steps[0]
-    assert (s0.dim_Delta, s0.dim_sum, s0.dim_intersection) == (2, 4, 0)
+    assert (s0.dim, s0.dim_sum, s0.dim_intersection) == (2, 4, 0)
     assert sp.Matrix.hstack(*s0.D_next) == sp.Matrix([[0, 0], [0, 0], [1, 0], [0, 0], [0, 1]])
     s1 = euler_verdict.steps[1]
-    assert s1.Delta_labels == ("∂/∂mu1", "∂/∂mu2", "D1,1", "D1,2")
-    assert (s1.dim_Delta, s1.dim_sum, s1.dim_intersection) == (4, 6, 0) and not s1.sum_involutive
+    assert s1.labels == ("∂/∂mu1", "∂/∂mu2", "D1,1", "D1,2")
+    assert (s1.dim, s1.dim_sum, s1.dim_intersection) == (4, 6, 0) and not s1.involutive
     K = fd.kernel_distribution(euler)
     DF = euler.F.jacobian(sp.Matrix(paper.extended.x + paper.extended.u))
     assert (DF * K.matrix).applyfunc(sp.simplify) == sp.zeros(5, 2)
@@ -88,9 +88,9 @@ def test_lifted_scheme_passes_with_the_relative_degrees(lifted_verdict):
     v = lifted_verdict
     assert v, v.reason
     assert "confirmed at the operating point" in v.reason and "floating point" in v.reason
-    table = [(s.dim_Delta, s.dim_sum, s.dim_intersection, s.dim_D_next) for s in v.steps]
+    table = [(s.dim, s.dim_sum, s.dim_intersection, s.dim_next) for s in v.steps]
     assert table == [(2, 4, 0, 2), (4, 6, 0, 4), (6, 7, 1, 5)]
-    dims = [s.dim_D_next for s in v.steps]
+    dims = [s.dim_next for s in v.steps]
     # the number of controllability indices ≥ k is dim D_k − dim D_(k−1)
     increments = [b - a for a, b in zip([0] + dims, dims)]
     indices = [sum(1 for inc in increments if inc > j) for j in range(increments[0])]
@@ -106,7 +106,7 @@ def test_lifted_records_are_the_kalman_spans_in_z(paper, lifted_verdict):
         in_z = [lin.jacobian * d for d in s.D_next]
         kal = [(A**j * B)[:, c] for j in range(k) for c in range(B.cols)]
         D = lambda cols: fd.Distribution(cols, xi, (h,))
-        assert D(in_z).rank() == D(kal).rank() == D(in_z + kal).rank() == s.dim_D_next
+        assert D(in_z).rank() == D(kal).rank() == D(in_z + kal).rank() == s.dim_next
 
 
 def test_implicit_schemes_and_other_objects_are_refused(paper):
@@ -172,7 +172,7 @@ def test_non_submersive_system_is_not_linearizable():
     dsys = fd.DiscreteSystem(s, h, F=sp.Matrix([x1 + u, 0]), name="collapsing map")
     for method in ("pointwise", "symbolic"):
         v = fd.grizzle_test(dsys, method=method)
-        assert not v and "not a submersion" in v.reason and v.witness == ("rank DF", 1)
+        assert not v and "not a submersion" in v.reason and v.witness == fd.Witness("grizzle", "rank DF", dim=1)
 
 
 def test_undecidable_ranks_raise():
@@ -239,8 +239,8 @@ def _check_kalman(A, B, v):
         return
     assert bool(v) == (kalman[-1] == n)
     for step in v.steps:
-        if step.dim_D_next:
-            assert step.dim_D_next == kalman[step.i]
+        if step.dim_next:
+            assert step.dim_next == kalman[step.i]
 
 
 @settings(max_examples=25)
@@ -250,9 +250,9 @@ def test_linear_case_is_the_kalman_test(pair):
     v = fd.grizzle_test(_linear_scheme(A, B))
     _check_kalman(A, B, v)
     for k, step in enumerate(v.steps, start=1):   # the spans too: D_k = Im[B, …, A^(k−1)B]
-        if step.dim_D_next:
+        if step.dim_next:
             kal = sp.Matrix.hstack(*[A**j * B for j in range(k)])
-            assert sp.Matrix.hstack(*step.D_next, kal).rank() == step.dim_D_next
+            assert sp.Matrix.hstack(*step.D_next, kal).rank() == step.dim_next
 
 
 @settings(max_examples=10)
@@ -276,6 +276,6 @@ def test_a_linear_chain_in_curved_coordinates_needs_a_section_and_passes():
     assert "section" in symbolic.steps[0].section
     for v in (fd.grizzle_test(scheme, at=[0.1, 0.2, 0.3]), symbolic):
         assert v, v.reason
-        assert [st.dim_D_next for st in v.steps] == [1, 2, 3]
+        assert [st.dim_next for st in v.steps] == [1, 2, 3]
         d1 = v.steps[0].D_next[0]
         assert sp.simplify(d1[0] - 2 * x3 * d1[2]) == 0 and d1[1] == 0  # parallel to (2x3, 0, 1)

@@ -24,14 +24,9 @@ slow = pytest.mark.skipif(not os.environ.get("FLDISC_SLOW"),
 def signature(v):
     """What both paths must agree on."""
     w = v.witness
-    if w is None:
-        wit = None
-    elif hasattr(w, "keys"):
-        wit = (w["step"], tuple(w["fields"])) if "fields" in w else (w["step"], w.get("dim"))
-    else:
-        wit = w
-    steps = [(s.i, s.dim_Delta, s.dim_sum, s.dim_intersection, s.dim_D_next,
-              None if s.sum_involutive is None else bool(s.sum_involutive)) for s in v.steps]
+    wit = None if w is None else (w.kind, w.step, w.pair, w.dim)
+    steps = [(s.i, s.dim, s.dim_sum, s.dim_intersection, s.dim_next,
+              None if s.involutive is None else bool(s.involutive)) for s in v.steps]
     return bool(v), steps, wit
 
 
@@ -96,7 +91,7 @@ def test_every_lifted_scheme_holds_and_the_euler_verdicts(name):
     assert v, v.reason
     A, B = ex.linearization.A, ex.linearization.B
     kalman = [sp.Matrix.hstack(*[A**j * B for j in range(k)]).rank() for k in range(1, len(v.steps) + 1)]
-    assert [s.dim_D_next for s in v.steps] == kalman
+    assert [s.dim_next for s in v.steps] == kalman
 
 
 @st.composite
@@ -166,7 +161,7 @@ def test_linear_systems_in_hidden_coordinates(case):
         assert not v and "submersion" in v.reason
         return
     assert bool(v) == (kalman[-1] == n), v.reason
-    assert [s.dim_D_next for s in v.steps if s.dim_D_next] == kalman[:len([s for s in v.steps if s.dim_D_next])]
+    assert [s.dim_next for s in v.steps if s.dim_next] == kalman[:len([s for s in v.steps if s.dim_next])]
 
 
 @slow
@@ -176,5 +171,5 @@ def test_both_paths_agree_on_the_augmented_ab2_scheme():
     ex = fd.examples.paper_example()
     scheme = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", h)
     fast = fd.grizzle_test(scheme)
-    assert fast and [s.dim_D_next for s in fast.steps] == [2, 4, 6, 8, 9, 10]
+    assert fast and [s.dim_next for s in fast.steps] == [2, 4, 6, 8, 9, 10]
     assert signature(fast) == signature(fd.grizzle_test(scheme, method="symbolic"))

@@ -72,7 +72,7 @@ def test_rational_verdicts_print_the_bound_their_decisions_give(monkeypatch, pap
 def test_a_full_dimensional_bracket_failure_is_an_exact_certificate(paper):
     v = fd.grizzle_test(fd.euler_discretization(paper.extended, h))
     step = v.steps[-1]
-    assert not v and step.dim_sum == step.dim_Delta + paper.extended.m
+    assert not v and step.dim_sum == step.dim + paper.extended.m
     assert "exact certificate" in v.reason and BOUND.search(v.reason)
 
 

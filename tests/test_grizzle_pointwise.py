@@ -128,13 +128,13 @@ def test_float_witness_is_a_real_point_where_the_bracket_leaves():
     ex = fd.examples.pvtol()
     scheme = ex.scheme("euler", h)
     v = fd.grizzle_test(scheme)
-    assert not v and v.witness["step"] == 0 and "floating point" in v.witness["arithmetic"]
+    assert not v and v.witness.step == 0 and "floating point" in v.witness.arithmetic
     w, step = v.witness, v.steps[0]
     S = (step.Delta + fd.kernel_distribution(scheme)).matrix
-    p = w["point"]
+    p = w.point
     assert all(isinstance(c, sp.Float) for c in p.values()) and set(p) == set(scheme.x + scheme.u + (h,) + scheme.params)
-    assert rank_at(S.row_join(w["bracket"]), p) == rank_at(S, p) + 1 == step.dim_sum + 1
-    assert max(abs(e) for e in (sp.Matrix(w["bracket"]).evalf(40, subs=p) - w["value"])) < 1e-25
+    assert rank_at(S.row_join(w.bracket), p) == rank_at(S, p) + 1 == step.dim_sum + 1
+    assert max(abs(e) for e in (sp.Matrix(w.bracket).evalf(40, subs=p) - w.value)) < 1e-25
     assert "a" in dict(w) and "computed on access" in repr(fd.grizzle_test(scheme).witness)
 
 
@@ -164,7 +164,7 @@ def test_operating_point_preimages_may_move_the_input():
     for params in (None, values):
         v = fd.grizzle_test(lifted, at=[0.6, 0, 1.8], params=params)
         assert v and "confirmed at the operating point" in v.reason, v.reason
-        assert [s.dim_D_next for s in v.steps] == [1, 2, 3]
+        assert [s.dim_next for s in v.steps] == [1, 2, 3]
     assert fd.grizzle_test(lifted, method="symbolic")
 
 
@@ -177,7 +177,7 @@ def test_a_rank_drop_at_the_operating_point_fails_the_test():
     assert fd.grizzle_test(scheme) and fd.grizzle_test(scheme, at=[1, 1])
     for method in ("pointwise", "symbolic"):
         v = fd.grizzle_test(scheme, at=[0, 0], method=method)
-        assert not v and "operating point" in v.reason and v.witness["step"] == 1, v.reason
+        assert not v and "operating point" in v.reason and v.witness.step == 1, v.reason
 
 
 def test_records_build_symbolic_objects_on_access_only():
@@ -185,8 +185,8 @@ def test_records_build_symbolic_objects_on_access_only():
     v = fd.grizzle_test(ex.scheme("euler", h))
     step = v.steps[1]
     assert "_D_next" in step.__dict__ and step.__dict__["_D_next"] is None
-    assert len(step.D_next) == step.dim_D_next == 2 and len(step.D) == 1
-    assert step.Delta.rank() == step.dim_Delta
+    assert len(step.D_next) == step.dim_next == 2 and len(step.D) == 1
+    assert step.Delta.rank() == step.dim
     assert "involutive=yes" in repr(step)
     with pytest.raises(AttributeError):
         step.dim_sum = 0

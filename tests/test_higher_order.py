@@ -41,7 +41,7 @@ def test_two_step_certificate(name, method):
     ex = SYSTEMS[name]
     s = two_step(ex, method)
     assert s.n == 2 * ex.extended.n and s.m == ex.extended.m
-    cert = s.certificate(at=ex.x0, params=params(ex))
+    cert = s.verify(at=ex.x0, params=params(ex))
     assert cert, cert.reason
     assert (s.chart_form is not None) == (method == "AB2")
 
@@ -49,8 +49,8 @@ def test_two_step_certificate(name, method):
 @pytest.mark.parametrize("method", ["AB2", "BDF2"])
 def test_paper_feedback_is_not_exact_for_two_step(method):
     s = two_step(PAPER, method)
-    assert not s.certificate(at=PAPER.x0, feedback="paper")
-    given = s.certificate(at=PAPER.x0, feedback=lambda X, v: s.feedback(X, v))
+    assert not s.verify(at=PAPER.x0, feedback="paper")
+    given = s.verify(at=PAPER.x0, feedback=lambda X, v: s.feedback(X, v))
     assert given
 
 
@@ -102,7 +102,7 @@ def test_two_step_closed_loop_with_parameters():
 def test_grizzle_on_the_augmented_rotor():
     s = fd.schemes.lifted_two_step(ROTOR.extended, ROTOR.linearization, "AB2", h)
     v = fd.grizzle_test(s)
-    assert v and [st.dim_D_next for st in v.steps] == [1, 2, 3, 4, 5, 6]
+    assert v and [st.dim_next for st in v.steps] == [1, 2, 3, 4, 5, 6]
 
 
 def test_grizzle_refuses_the_implicit_bdf2():
@@ -116,7 +116,7 @@ def test_grizzle_refuses_the_implicit_bdf2():
 def test_exact_certificate_and_order(name):
     ex = SYSTEMS[name]
     s = exact(ex)
-    assert s.certificate(at=ex.x0, params=params(ex))
+    assert s.verify(at=ex.x0, params=params(ex))
     hs = 0.02 * 2.0 ** -np.arange(4)
     # a state where the new input v = ψ(ξ, μ) that a held μ amounts to changes along the flow
     # (at the joint's initial state, at rest, dv/dt = 0 and the error is one order smaller)
@@ -145,7 +145,7 @@ def test_exact_linear_form_and_grizzle():
                          [np.zeros((2, 7))]]) * 0.1)
     assert np.allclose(A, big[:5, :5]) and np.allclose(B, big[:5, 5:])
     v = fd.grizzle_test(fd.schemes.lifted_exact(ROTOR.extended, ROTOR.linearization, h))
-    assert v and [st.dim_D_next for st in v.steps] == [1, 2, 3]
+    assert v and [st.dim_next for st in v.steps] == [1, 2, 3]
 
 
 def test_exact_simulates_fast_and_honestly():
@@ -173,7 +173,7 @@ def test_rotor_example():
     traj = fd.simulate(ROTOR.scheme("lifted midpoint"), ROTOR.x0, fd.LinearLaw(ROTOR.controller.gain),
                        T=ROTOR.T, params=ROTOR.params)
     assert abs(traj.x[-1, 0]) < 1e-2
-    assert fd.schemes.lifted_two_step(ROTOR.extended, lin, "AB2", 0.01).certificate(at=ROTOR.x0,
+    assert fd.schemes.lifted_two_step(ROTOR.extended, lin, "AB2", 0.01).verify(at=ROTOR.x0,
                                                                                      params=ROTOR.params)
 
 
@@ -212,22 +212,22 @@ BAD = [
     ("two_step: start shape", lambda: S_AB2.start([0, 0], [0, 0]), E.DimensionError, "start"),
     ("two_step: start nan", lambda: S_AB2.start([np.nan] * 5, [0, 0]), E.NonFiniteError, "start"),
     ("two_step: start singular", lambda: S_AB2.start([0.5, 0.2, -1.0, 0.0, 3.0], [0, 0]), E.SingularPointError, ""),
-    ("two_step: certificate radius", lambda: S_AB2.certificate(radius=-1), E.InvalidInputError, "radius"),
-    ("two_step: certificate at", lambda: S_AB2.certificate(at=[0, 0]), E.DimensionError, "certificate at"),
-    ("two_step: certificate feedback", lambda: S_AB2.certificate(feedback=3), E.InvalidInputError, "feedback must"),
+    ("two_step: certificate radius", lambda: S_AB2.verify(radius=-1), E.InvalidInputError, "radius"),
+    ("two_step: certificate at", lambda: S_AB2.verify(at=[0, 0]), E.DimensionError, "certificate at"),
+    ("two_step: certificate feedback", lambda: S_AB2.verify(feedback=3), E.InvalidInputError, "feedback must"),
     ("two_step: on_current", lambda: S_AB2.on_current(3), E.InvalidInputError, "callable"),
     ("two_step: linear_law gain", lambda: S_AB2.linear_law([[1, 2]]), E.DimensionError, "gain"),
     ("two_step: local_error shape", lambda: S_AB2.local_error([0, 0], [0, 0], [0.1]), E.DimensionError, "local_error"),
     ("two_step: local_error step", lambda: S_AB2.local_error(PAPER.x0, [0, 0], [0.0]), E.StepSizeError, "local_error"),
-    ("two_step: params", lambda: two_step(JOINT, "AB2").certificate(at=JOINT.x0), E.ParameterError, ""),
+    ("two_step: params", lambda: two_step(JOINT, "AB2").verify(at=JOINT.x0), E.ParameterError, ""),
     ("exact: not a system", lambda: fd.schemes.lifted_exact(None, PAPER.linearization, 0.1), E.InvalidInputError,
      "lifted_exact"),
     ("exact: step symbol", lambda: fd.schemes.lifted_exact(PAPER.extended, PAPER.linearization, sp.Symbol("h")),
      E.StepSizeError, "positive"),
     ("exact: feedback shape", lambda: S_EX.feedback([0, 0], [0, 0]), E.DimensionError, "expected"),
     ("exact: feedback nan", lambda: S_EX.feedback([np.nan] * 5, [0, 0]), E.NonFiniteError, "not finite"),
-    ("exact: certificate at", lambda: S_EX.certificate(at=[1, 2]), E.DimensionError, "certificate at"),
-    ("exact: certificate samples", lambda: S_EX.certificate(samples=0), E.InvalidInputError, "samples"),
+    ("exact: certificate at", lambda: S_EX.verify(at=[1, 2]), E.DimensionError, "certificate at"),
+    ("exact: certificate samples", lambda: S_EX.verify(samples=0), E.InvalidInputError, "samples"),
     ("exact_linear_form: not nilpotent", lambda: fd.schemes.exact_linear_form(sp.eye(2), sp.ones(2, 1), h),
      E.InvalidInputError, "nilpotent"),
     ("NonlinearSystem: x None", lambda: fd.NonlinearSystem(None, [0], [u1]), E.NotSympyError, "x (states)"),

@@ -50,21 +50,21 @@ def test_example_1_is_not_static_feedback_linearizable(paper):
     v = fd.static_fl_test(s)
     assert not v and v.holds is False
     wit = v.witness
-    assert wit["i"] == 0
-    assert wit["a"] == s.g_column(0) and wit["a"] == sp.Matrix([0, 0, 1, 0])
-    assert zero(wit["b"] - sp.Matrix([2 * x2 * x4, x4, 0, 1 + x3]))
-    assert zero(wit["bracket"] - sp.Matrix([0, 0, 0, 1]))
+    assert wit.step == 0
+    assert wit.a == s.g_column(0) and wit.a == sp.Matrix([0, 0, 1, 0])
+    assert zero(wit.b - sp.Matrix([2 * x2 * x4, x4, 0, 1 + x3]))
+    assert zero(wit.bracket - sp.Matrix([0, 0, 0, 1]))
     # independently: ∂/∂x4 is not in span{g1, g2} (off x4 = 0), e.g. at x = (0, 1, 0, 1)
     M = s.g.subs({x1: 0, x2: 1, x3: 0, x4: 1})
     assert M.row_join(sp.Matrix([0, 0, 0, 1])).rank() == 3 > M.rank()
     assert "G_0" in v.reason
-    assert v.steps[0]["i"] == 0 and v.steps[0]["rank"] == 2
+    assert v.steps[0].i == 0 and v.steps[0].dim == 2
 
 
 def test_extended_example_1_is_static_feedback_linearizable(paper):
     v = fd.static_fl_test(paper.extended)
     assert v and v.holds is True and v.witness is None
-    ranks = [step["rank"] for step in v.steps]
+    ranks = [step.dim for step in v.steps]
     assert ranks == [2, 4, 5, 5, 5]       # G_0 = span{e3, e5}; G_1 adds ad_F e3, ad_F e5; …
     assert len(v.steps) == 5
 
@@ -74,7 +74,7 @@ def test_extended_example_1_near_x0_and_on_a_rank_drop(paper):
     # G_1 = span{e3, e5, ad_F e3, ad_F e5} drops rank where 1 + x3 − w x4 = 0
     v = fd.static_fl_test(paper.extended, at=[0, 0, -1, 0, 0])
     assert not v
-    assert v.witness[0] == "rank drop" and v.witness[1] == 1
+    assert v.witness.kind == "rank drop" and v.witness.step == 1
 
 
 def test_non_involutive_at_the_last_checked_step():
@@ -84,13 +84,13 @@ def test_non_involutive_at_the_last_checked_step():
     s = fd.ControlAffineSystem(x=a, f=[a[1] + a[2]**2, a[2], 0], g=[0, 0, 1], u=[u1], name="last")
     v = fd.static_fl_test(s)
     assert not v
-    assert v.witness["i"] == 1
-    assert zero(v.witness["bracket"] - sp.Matrix([2, 0, 0])) or \
-        zero(v.witness["bracket"] + sp.Matrix([2, 0, 0]))
+    assert v.witness.step == 1
+    assert zero(v.witness.bracket - sp.Matrix([2, 0, 0])) or \
+        zero(v.witness.bracket + sp.Matrix([2, 0, 0]))
     # by hand: ad_f g = −Df·e3 = −(2x3, 1, 0) and ad_f² g = e1, so G_2 has rank 3
     assert zero(fd.ad(s.f, s.g, a, 1) + sp.Matrix([2 * a[2], 1, 0]))
     assert zero(fd.ad(s.f, s.g, a, 2) - sp.Matrix([1, 0, 0]))
-    assert [st_["rank"] for st_ in v.steps] == [1, 2]
+    assert [st_.dim for st_ in v.steps] == [1, 2]
 
 
 def test_static_fl_test_on_linear_systems():
@@ -104,8 +104,8 @@ def test_static_fl_test_on_linear_systems():
     unctrl = fd.ControlAffineSystem(x=X, f=A2 * sp.Matrix(X), g=[1, 0, 0], u=[v1])
     res = fd.static_fl_test(unctrl)
     assert not res
-    assert res.witness == ("rank", 2)
-    assert res.steps[-1]["rank"] == 1
+    assert res.witness == fd.Witness("static", "rank", step=2, dim=1)
+    assert res.steps[-1].dim == 1
 
 
 def test_static_fl_test_rank_drop_at_a_point():
@@ -114,7 +114,7 @@ def test_static_fl_test_rank_drop_at_a_point():
     assert fd.static_fl_test(s)
     assert fd.static_fl_test(s, at=[1, 0])
     v = fd.static_fl_test(s, at=[0, 3])
-    assert not v and v.witness[:2] == ("rank drop", 0)
+    assert not v and (v.witness.kind, v.witness.step) == ("rank drop", 0)
 
 
 # --- linearize_by_outputs on the extended Example 1 ------------------------------------------------
@@ -411,9 +411,9 @@ _FAST = settings(max_examples=2 * settings.default.max_examples)
 def _check_static_test(c):
     v = fd.static_fl_test(c.system)
     assert v, (c.system.f, c.system.g, v.reason)
-    assert v.steps[-1]["rank"] == c.system.n
+    assert v.steps[-1].dim == c.system.n
     # the ranks of G_i are those of the Brunovsky form: Σ_j min(i + 1, r_j)
-    assert [s["rank"] for s in v.steps] == [sum(min(i + 1, r) for r in c.chains)
+    assert [s.dim for s in v.steps] == [sum(min(i + 1, r) for r in c.chains)
                                             for i in range(c.system.n)]
 
 
@@ -485,13 +485,13 @@ def test_random_non_involutive_g0_fails_with_witness(sp_):
     v = fd.static_fl_test(s)
     assert not v
     wit = v.witness
-    assert wit["i"] == 0
-    assert {wit["a"], wit["b"]} == {s.g_column(0), s.g_column(1)}
+    assert wit.step == 0
+    assert {wit.a, wit.b} == {s.g_column(0), s.g_column(1)}
     # brackets are natural under diffeomorphisms: [P_* g1, P_* g2] = P_*[g1, g2] = ±P e3
-    assert zero(wit["bracket"] - P[:, 2]) or zero(wit["bracket"] + P[:, 2])
+    assert zero(wit.bracket - P[:, 2]) or zero(wit.bracket + P[:, 2])
     # and it is outside G_0 everywhere: det[g1, g2, P e3] = det P ≠ 0 in x-coordinates
     assert sp.simplify(sp.Matrix.hstack(s.g, P[:, 2]).det()) != 0
-    assert len(v.steps) == 1 and v.steps[0]["rank"] == 2
+    assert len(v.steps) == 1 and v.steps[0].dim == 2
 
 
 def test_inverse_expr_at_a_removable_singularity_of_the_closed_form(paper):
@@ -517,4 +517,4 @@ def test_check_regular_refuses_a_state_outside_the_declared_domain():
         lin.check_regular([-0.6, 0.0])
     scheme = fd.fl_discretization(pole, lin, fd.forward_euler_map(), 0.1)
     with pytest.raises(fd.errors.DomainError, match="x1 > 0 fails"):
-        scheme.certificate(at=[-0.6, 0.0])
+        scheme.verify(at=[-0.6, 0.0])

@@ -19,7 +19,7 @@ MAPS = {
 @pytest.mark.parametrize("name", MAPS)
 @pytest.mark.parametrize("n", [1, 3])
 def test_standard_maps_are_discretization_maps(name, n):
-    assert fd.is_discretization_map(MAPS[name](), n)
+    assert fd.discretization_map_test(MAPS[name](), n)
 
 
 @pytest.mark.parametrize("theta,a,b", [(0, 0, 1), (1, -1, 0), (0.5, -sp.Rational(1, 2), sp.Rational(1, 2)),
@@ -40,25 +40,25 @@ def test_named_maps_are_theta_maps():
 def test_a_map_that_fails_the_second_axiom():
     p, q = sp.symbols("p q")
     R = fd.DiscretizationMap([p], [p + 2 * q], [p], [q], name="(x, x + 2v)")
-    verdict = fd.is_discretization_map(R, 1)
+    verdict = fd.discretization_map_test(R, 1)
     assert not verdict
-    assert verdict.witness[0] == "axiom (ii)"
-    assert verdict.witness[1] == sp.Matrix([[2]])
+    assert verdict.witness.kind == "axiom (ii)"
+    assert verdict.witness.value == sp.Matrix([[2]])
 
 
 def test_a_map_that_fails_the_first_axiom():
     p, q = sp.symbols("p q")
     R = fd.DiscretizationMap([p + 1], [p + 1 + q], [p], [q], name="shifted")
-    verdict = fd.is_discretization_map(R, 1)
-    assert not verdict and verdict.witness[0] == "axiom (i)"
+    verdict = fd.discretization_map_test(R, 1)
+    assert not verdict and verdict.witness.kind == "axiom (i)"
 
 
 def test_a_nonlinear_map_of_ones_own():
     """R(x, v) = (x, x + v + v²) is a discretization map (the v² term has no first-order part)."""
     p, q = sp.symbols("p q")
     R = fd.DiscretizationMap([p], [p + q + q**2], [p], [q], name="quadratic")
-    assert fd.is_discretization_map(R, 1)
-    assert not fd.is_discretization_map(R, 2)  # defined on ℝ¹ only
+    assert fd.discretization_map_test(R, 1)
+    assert not fd.discretization_map_test(R, 2)  # defined on ℝ¹ only
 
 
 def test_symmetry():
@@ -76,7 +76,7 @@ def test_theta_outside_the_unit_interval(theta):
 @pytest.mark.parametrize("name", MAPS)
 def test_lift_on_the_paper_example(paper, name):
     lifted = fd.lift_map(MAPS[name](), paper.linearization)
-    assert fd.is_discretization_map(lifted, 5)
+    assert fd.discretization_map_test(lifted, 5)
     assert bool(fd.is_symmetric(lifted)) == (name == "midpoint")
 
 
@@ -86,8 +86,8 @@ def test_lift_of_a_bad_map_is_bad(paper):
     q = sp.symbols("b1:6")
     Z, Q = sp.Matrix(z), sp.Matrix(q)
     bad = fd.DiscretizationMap(Z, Z + 2 * Q, z, q, name="(z, z + 2v)")
-    verdict = fd.is_discretization_map(fd.lift_map(bad, paper.linearization), 5)
-    assert not verdict and verdict.witness[0] == "axiom (ii)"
+    verdict = fd.discretization_map_test(fd.lift_map(bad, paper.linearization), 5)
+    assert not verdict and verdict.witness.kind == "axiom (ii)"
 
 
 def test_lifted_map_has_no_closed_values(paper):
@@ -107,4 +107,4 @@ def test_induced_scheme_refuses_a_bad_map(paper):
 def test_lifted_maps_are_discretization_maps_on_random_systems(r):
     lin = fd.linearize_by_outputs(r.system, r.outputs)
     for make in MAPS.values():
-        assert fd.is_discretization_map(fd.lift_map(make(), lin), r.system.n)
+        assert fd.discretization_map_test(fd.lift_map(make(), lin), r.system.n)

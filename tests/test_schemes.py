@@ -85,7 +85,7 @@ def test_newton_failure_is_reported():
 @pytest.mark.parametrize("name", MAPS)
 def test_certificate_on_the_paper_example(paper, name):
     scheme = fd.fl_discretization(paper.extended, paper.linearization, MAPS[name](), h)
-    verdict = scheme.certificate(at=paper.x0)
+    verdict = scheme.verify(at=paper.x0)
     assert verdict, verdict.reason
     assert "symbolically" in verdict.reason
 
@@ -93,7 +93,7 @@ def test_certificate_on_the_paper_example(paper, name):
 @pytest.mark.parametrize("name", MAPS)
 def test_the_papers_feedback_is_exact_only_for_the_forward_map(paper, name):
     scheme = fd.fl_discretization(paper.extended, paper.linearization, MAPS[name](), h)
-    verdict = scheme.certificate(at=paper.x0, feedback="paper")
+    verdict = scheme.verify(at=paper.x0, feedback="paper")
     assert bool(verdict) == (name == "forward")
     if name != "forward":
         assert verdict.witness is not None and verdict.steps[-1][1] > 1e-8
@@ -174,7 +174,7 @@ def test_fl_discretization_needs_a_theta_map_and_its_own_linearization(paper):
 def test_certificate_on_random_systems(r):
     lin = fd.linearize_by_outputs(r.system, r.outputs)
     for name, make in MAPS.items():
-        verdict = fd.fl_discretization(r.system, lin, make(), h).certificate(samples=3)
+        verdict = fd.fl_discretization(r.system, lin, make(), h).verify(samples=3)
         assert verdict, (name, verdict.reason)
 
 
@@ -206,10 +206,10 @@ def test_newton_from_a_given_start_finds_the_other_root():
 
 def test_certificate_with_a_given_feedback_is_labelled_as_such(paper):
     scheme = fd.fl_discretization(paper.extended, paper.linearization, fd.midpoint_map(), h)
-    ours = scheme.certificate(at=paper.x0, feedback=lambda xi, v: scheme.feedback(xi, v, h=1e-2))
+    ours = scheme.verify(at=paper.x0, feedback=lambda xi, v: scheme.feedback(xi, v, h=1e-2))
     assert ours and "the given feedback" in ours.reason and "symbolically" not in ours.reason
     with pytest.raises(InvalidInputError, match="feedback must be"):
-        scheme.certificate(feedback="ours")
+        scheme.verify(feedback="ours")
 
 
 @pytest.mark.parametrize("theta", [0, sp.Rational(3, 10), sp.Rational(1, 2), 1])
@@ -264,10 +264,10 @@ def test_monod_linearization_and_certificates():
     numeric = lin.verify(params=values)
     assert numeric and "Schwartz–Zippel" in numeric.reason
     mid = fd.fl_discretization(system, lin, fd.midpoint_map(), 0.1)
-    cert = mid.certificate(at=[0.3, 1.0], params=values)
+    cert = mid.verify(at=[0.3, 1.0], params=values)
     assert cert and "Schwartz–Zippel" in cert.reason
-    assert mid.certificate(at=[0.3, 1.0], params=values, method="symbolic")
-    assert not mid.certificate(at=[0.3, 1.0], params=values, feedback="paper")
+    assert mid.verify(at=[0.3, 1.0], params=values, method="symbolic")
+    assert not mid.verify(at=[0.3, 1.0], params=values, feedback="paper")
 
 
 @pytest.mark.parametrize("make", ["paper", "car", "pendulum", "named"])
@@ -327,15 +327,15 @@ def _schemes_and_calls(paper):
     return {
         "fl_discretization": lambda **kw: fd.fl_discretization(paper.extended, lin, fd.midpoint_map(),
                                                                0.01, **kw),
-        "certificate": lambda **kw: mid.certificate(at=paper.x0, **kw),
-        "certificate symbolic": lambda **kw: mid.certificate(at=paper.x0, method="symbolic", **kw),
+        "certificate": lambda **kw: mid.verify(at=paper.x0, **kw),
+        "certificate symbolic": lambda **kw: mid.verify(at=paper.x0, method="symbolic", **kw),
         "verify": lambda **kw: lin.verify(**kw),
         "verify symbolic": lambda **kw: lin.verify(method="symbolic", **kw),
         "grizzle pointwise": lambda **kw: fd.grizzle_test(euler, **kw),
         "grizzle symbolic": lambda **kw: fd.grizzle_test(euler, method="symbolic", **kw),
-        "exact certificate": lambda **kw: fd.schemes.lifted_exact(paper.extended, lin, 0.01).certificate(
+        "exact certificate": lambda **kw: fd.schemes.lifted_exact(paper.extended, lin, 0.01).verify(
             at=paper.x0, **kw),
-        "AB2 certificate": lambda **kw: fd.schemes.lifted_two_step(paper.extended, lin, "AB2", 0.01).certificate(
+        "AB2 certificate": lambda **kw: fd.schemes.lifted_two_step(paper.extended, lin, "AB2", 0.01).verify(
             at=paper.x0, **kw),
     }
 

@@ -85,11 +85,11 @@ def test_degree_bounds_bound_the_ad_fields():
 # --- the two methods agree -------------------------------------------------------------------------
 
 def _signature(v):
-    ranks = [st["rank"] for st in v.steps]
+    ranks = [st.dim for st in v.steps]
     w = v.witness
     if isinstance(w, tuple) or w is None:
         return bool(v), ranks, w if w is None else w[:2]
-    return bool(v), ranks, (w["i"], tuple(w["pair"]))
+    return bool(v), ranks, (w.step, tuple(w.pair))
 
 
 def _assert_agree(system, **kw):
@@ -131,7 +131,7 @@ def test_agreement_near_an_operating_point_and_on_a_rank_drop():
     ext = fd.examples.paper_example().extended
     assert _assert_agree(ext, at=[0.1, 0.2, 0.3, 0.1, 0.2])
     v = _assert_agree(ext, at=[0, 0, -1, 0, 0])
-    assert not v and v.witness[0] == "rank drop"
+    assert not v and v.witness.kind == "rank drop"
 
 
 def test_the_acrobot_with_numeric_parameters_agrees():
@@ -147,13 +147,13 @@ def test_the_acrobot_with_numeric_parameters_agrees():
 def test_a_rational_failure_carries_an_exact_certificate():
     plant = fd.examples.paper_example().system
     v = fd.static_fl_test(plant)
-    cert = v.witness["certificate"]
+    cert = v.witness.certificate
     assert cert is not None and all(c.is_Rational for c in cert.values())
     assert "exact certificate" in v.reason
     g1, g2 = plant.g_column(0), plant.g_column(1)
     M = sp.Matrix.hstack(g1, g2, fd.lie_bracket(g1, g2, plant.x)).xreplace(cert)
     assert M.rank() == 3          # the bracket leaves G_0 at the certificate's point, exactly
-    assert v.witness["bracket"] == sp.ImmutableMatrix(fd.lie_bracket(v.witness["a"], v.witness["b"], plant.x))
+    assert v.witness.bracket == sp.ImmutableMatrix(fd.lie_bracket(v.witness.a, v.witness.b, plant.x))
 
 
 def test_reasons_state_the_bound_or_its_absence():
@@ -194,7 +194,7 @@ def test_pointwise_steps_build_their_fields_when_read():
     ext = fd.examples.paper_example().extended
     p, s = fd.static_fl_test(ext), fd.static_fl_test(ext, method="symbolic")
     for a, b in zip(p.steps, s.steps):
-        assert a["rank"] == b["rank"] and list(a["fields"]) == list(b["fields"])
+        assert a.dim == b.dim and list(a.fields) == list(b.fields)
 
 
 def test_unknown_method():

@@ -148,7 +148,7 @@ def cart_pole(M: float = 1.0, m: float = 0.1, l: float = 0.5, gravity: float = 9
     >>> import fldisc as fd
     >>> ex = fd.examples.cart_pole()
     >>> v = fd.static_fl_test(ex.system, params=ex.params)
-    >>> bool(v), v.witness["i"], ex.is_linearizable
+    >>> bool(v), v.witness.step, ex.is_linearizable
     (False, 1, False)
     """
     p, th, pd, thd, F = sp.symbols("p theta pdot thetadot F", real=True)
@@ -194,7 +194,7 @@ def ball_and_beam(B: float = 0.7143, gravity: float = 9.81) -> Example:
     >>> import fldisc as fd
     >>> ex = fd.examples.ball_and_beam()
     >>> v = fd.static_fl_test(ex.system, params=ex.params)
-    >>> bool(v), v.witness["i"]
+    >>> bool(v), v.witness.step
     (False, 1)
     >>> fd.relative_degree(ex.system, ex.system.x[0])[0]   # generically, where r·θ̇ ≠ 0
     3

@@ -21,7 +21,7 @@ Two implementations:
   P_k = Δ_k^⊥ :cite:`kolar2025dual,schrotshamer2024duality`, symbolically: the 1-forms of P_k
   that are combinations of the dF_i, closed under Lie derivatives along K, shifted back.
 
-Modules, one idea each: ``records`` (steps and verdict), ``linalg`` (subspaces in floating
+Modules, one idea each: ``records`` (the verdict), ``linalg`` (subspaces in floating
 point), ``pointwise`` and ``dual`` (the two sequences), ``decide`` (:func:`forward_flatness_test`,
 the verdict from the dimensions); on top of the test, ``shifts`` (forward shifts and their
 Jacobians), ``straighten`` (first integrals of a distribution), ``flat_output`` (checking and
@@ -36,14 +36,14 @@ from .compensator import FlatCompensator, flat_compensator
 from .decide import METHODS, forward_flatness_test
 from .flat_output import FlatOutputVerdict, ShiftRank, check_flat_output, find_flat_output, flat_output_of
 from .prolong import Prolongation, prolong
-from .records import FlatnessStep, FlatnessVerdict
+from .records import FlatnessVerdict
 from .shifts import RTOL, ShiftModel, explicit_scheme, forward_shifts, numeric_rank, output_matrix
 from .straighten import straighten
 from .table import FlatnessRow, FlatnessTable, book_schemes, flatness_table
 from .zoh import zoh_model
 
 __all__ = [
-    "FlatCompensator", "FlatOutputVerdict", "FlatnessRow", "FlatnessStep", "FlatnessTable",
+    "FlatCompensator", "FlatOutputVerdict", "FlatnessRow", "FlatnessTable",
     "FlatnessVerdict", "METHODS", "Prolongation", "RTOL", "ShiftModel", "ShiftRank",
     "book_schemes", "check_flat_output", "explicit_scheme", "find_flat_output",
     "flat_compensator", "flat_output_of", "flatness_table", "forward_flatness_test",

@@ -12,7 +12,7 @@ endogenous dynamic compensator
 
 under which z⁺ = A z + B v, a chain of κ_j delays per component (A shifts, B feeds v_j in at
 the end of chain j). :func:`flat_compensator` searches the delays d (smallest total first; the
-delayed scheme is :func:`~fldisc.flatness.prolong`'s) and :meth:`FlatCompensator.certificate`
+delayed scheme is :func:`~fldisc.flatness.prolong`'s) and :meth:`FlatCompensator.verify`
 checks the closed loop. Whether such a compensator exists at all is the forward-flatness
 question (:func:`~fldisc.flatness.forward_flatness_test`).
 """
@@ -365,10 +365,10 @@ class FlatCompensator(Frozen):
         c, ub = self._constants(params), self.new_input(xi, v, params, start)
         return self._funs["F"](np.asarray(xi, float), ub, c)[:, 0]
 
-    # --- the certificate ------------------------------------------------------------------------
+    # --- verification -----------------------------------------------------------------------------
 
-    def certificate(self, method: str = "pointwise", points: int = 5, params=None, seed: int = 0,
-                    at=None, progress=None, timeout=None) -> Verdict:
+    def verify(self, method: str = "pointwise", points: int = 5, params=None, seed: int = 0,
+               at=None, progress=None, timeout=None) -> Verdict:
         """Whether the closed loop is z⁺ = A z + B v: numerically at random points, or symbolically.
 
         Pointwise: at ``points`` random (x, w) and v = y^[κ](x, w, ū*) for a random ū* (the step
@@ -411,19 +411,19 @@ class FlatCompensator(Frozen):
         >>> from fldisc.flatness import flat_compensator
         >>> ex = fd.examples.unicycle()
         >>> c = flat_compensator(fd.euler_discretization(ex.system, 0.1), ex.system.x[:2])
-        >>> bool(c.certificate()), bool(c.certificate("symbolic"))
+        >>> bool(c.verify()), bool(c.verify("symbolic"))
         (True, True)
         """
         if method not in ("pointwise", "symbolic"):
-            raise InvalidInputError(f"certificate: method must be 'pointwise' or 'symbolic', got {method!r}")
-        with Budget(f"certificate({self.prolonged.name!r})", progress, timeout) as budget:
+            raise InvalidInputError(f"FlatCompensator.verify: method must be 'pointwise' or 'symbolic', got {method!r}")
+        with Budget(f"verify({self.prolonged.name!r})", progress, timeout) as budget:
             if method == "symbolic":
-                return self._symbolic_certificate(budget)
-            return self._pointwise_certificate(points, params, seed, at, budget)
+                return self._symbolic_verify(budget)
+            return self._pointwise_verify(points, params, seed, at, budget)
 
-    def _pointwise_certificate(self, points, params, seed, at, budget) -> Verdict:
+    def _pointwise_verify(self, points, params, seed, at, budget) -> Verdict:
         P = self.prolonged
-        model = ShiftModel(P, params, "certificate")
+        model = ShiftModel(P, params, "FlatCompensator.verify")
         rng = np.random.default_rng(seed)
         A, B = np.array(self.A, float), np.array(self.B, float)
         worst = 0.0
@@ -447,7 +447,7 @@ class FlatCompensator(Frozen):
         c = self._constants(c)
         return _full(self._funs["dz"](xi, ub, c)) and _full(self._funs["dtop"](xi, ub, c))
 
-    def _symbolic_certificate(self, budget) -> Verdict:
+    def _symbolic_verify(self, budget) -> Verdict:
         P = self.prolonged
         rule = dict(zip(P.x, P.F))
         ends = set(np.cumsum(self.kappa) - 1)

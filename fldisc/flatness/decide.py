@@ -17,11 +17,11 @@ from ..budget import Budget
 from ..errors import (ConvergenceError, InvalidInputError, SingularPointError,
                       StandingAssumptionError, UndecidedError)
 from ..grizzle.problem import prepare
-from ..verdict import Verdict
+from ..verdict import Step, Verdict, Witness
 from .dual import dual_sequence
 from .linalg import CLEAR, GAP, ZERO
 from .pointwise import FIBRE_TOL, STARTS, CompiledMap, DistributionSequence, MapAtPoints
-from .records import FlatnessStep, FlatnessVerdict
+from .records import FlatnessVerdict
 
 #: What a verdict decided in floating point is worth.
 FLOAT_GUARANTEE = (f"decided at random points in double precision: ranks from singular values "
@@ -35,9 +35,11 @@ SYMBOLIC_GUARANTEE = ("decided symbolically: ranks over the field of rational fu
                       "states, inputs and generic symbols (no random-point decision)")
 
 
-def records(dims: list[dict]) -> tuple[FlatnessStep, ...]:
-    """FlatnessStep records from the per-step dimensions (k = 1, 2, …)."""
-    return tuple(FlatnessStep(k=k, **d) for k, d in enumerate(dims, start=1))
+def records(dims: list[dict]) -> tuple[Step, ...]:
+    """The Step records (``test="flatness"``) of the per-step dimensions (k = 1, 2, …): the
+    dicts hold dim_delta = dim Δ_k, dim_e = dim E_k, dim_g = dim G_(k−1) and projectable."""
+    return tuple(Step("flatness", k, d["dim_delta"], dim_projectable=d["dim_e"], dim_with_inputs=d["dim_g"],
+                      projectable=d["projectable"]) for k, d in enumerate(dims, start=1))
 
 
 def verdict(pb, steps: tuple, how: str, guarantee: str, method: str,
@@ -48,38 +50,41 @@ def verdict(pb, steps: tuple, how: str, guarantee: str, method: str,
     more = {"guarantee": guarantee, "method": method, "system": pb.dsys, "problem": pb,
             "known_codistributions": codistributions}
     n = pb.n
-    dims = [s.dim_delta for s in steps]
+    dims = [s.dim for s in steps]
     last = steps[-1]
     static = _static(pb, steps, how)
     if witness_point is not None:
         k, point, d = witness_point
         return FlatnessVerdict(
             False, f"{pb.name}: dim Δ_{k} = {d} at the operating point, below its generic value "
-                   f"{steps[k - 1].dim_delta}: the distributions do not have constant dimension "
-                   f"there ({how})", witness={"step": k, "point": point, "dim": d},
+                   f"{steps[k - 1].dim}: the distributions do not have constant dimension "
+                   f"there ({how})", witness=Witness("flatness", "rank drop", step=k, point=point, dim=d),
             steps=steps, static=static, **more)
-    if last.dim_delta == n:
+    if last.dim == n:
         return FlatnessVerdict(
             True, f"{pb.name} is forward-flat: dim Δ_k = {dims} reaches n = {n} at step "
-                  f"{last.k} ({how})", steps=steps, static=static, **more)
+                  f"{last.i} ({how})", steps=steps, static=static, **more)
     return FlatnessVerdict(
-        False, f"{pb.name} is not forward-flat: the sequence stops growing at step {last.k} "
-               f"with dim Δ_{last.k} = {last.dim_delta} < n = {n} (dim Δ_k = {dims}; {how})",
-        witness={"step": last.k, "dim": last.dim_delta}, steps=steps, static=static, **more)
+        False, f"{pb.name} is not forward-flat: the sequence stops growing at step {last.i} "
+               f"with dim Δ_{last.i} = {last.dim} < n = {n} (dim Δ_k = {dims}; {how})",
+        witness=Witness("flatness", "stops growing", step=last.i, dim=last.dim), steps=steps,
+        static=static, **more)
 
 
 def _static(pb, steps: tuple, how: str) -> Verdict:
     """Static feedback linearizability: every G_(k−1) projectable and dim Δ_k reaching n."""
     bad = next((s for s in steps if not s.projectable), None)
     if bad is not None:
-        return Verdict(False, f"{pb.name} is not static feedback linearizable: G_{bad.k - 1} is "
-                              f"not projectable (dim E_{bad.k} = {bad.dim_e} < dim G_{bad.k - 1} = "
-                              f"{bad.dim_g}; {how})", witness={"step": bad.k}, steps=steps)
+        return Verdict(False, f"{pb.name} is not static feedback linearizable: G_{bad.i - 1} is "
+                              f"not projectable (dim E_{bad.i} = {bad.dim_projectable} < dim G_{bad.i - 1} = "
+                              f"{bad.dim_with_inputs}; {how})",
+                       witness=Witness("flatness", "not projectable", step=bad.i, dim=bad.dim_projectable),
+                       steps=steps)
     last = steps[-1]
-    if last.dim_delta < pb.n:
+    if last.dim < pb.n:
         return Verdict(False, f"{pb.name} is not static feedback linearizable: the sequence "
-                              f"stops at dim Δ_{last.k} = {last.dim_delta} < n = {pb.n} ({how})",
-                       witness={"step": last.k, "dim": last.dim_delta}, steps=steps)
+                              f"stops at dim Δ_{last.i} = {last.dim} < n = {pb.n} ({how})",
+                       witness=Witness("flatness", "stops growing", step=last.i, dim=last.dim), steps=steps)
     return Verdict(True, f"{pb.name} is static feedback linearizable: every G_k is projectable "
                          f"and the sequence reaches n = {pb.n} ({how})", steps=steps)
 
@@ -191,9 +196,9 @@ def _operating_drop(pb, seq: DistributionSequence, steps: tuple):
     x = np.array([float(pb.op[s]) for s in pb.x])
     near = np.array([float(pb.op[s]) for s in pb.coords])
     for s in steps:
-        d = seq.delta(s.k, x, near).dim
-        if d < s.dim_delta:
-            return s.k, {sym: pb.op[sym] for sym in pb.x}, d
+        d = seq.delta(s.i, x, near).dim
+        if d < s.dim:
+            return s.i, {sym: pb.op[sym] for sym in pb.x}, d
     return None
 
 
@@ -238,10 +243,13 @@ def forward_flatness_test(dsys, at=None, method: str = "pointwise", progress=Non
     Returns
     -------
     FlatnessVerdict
-        ``bool(verdict)``: forward-flat. ``steps``: one :class:`FlatnessStep` per k = 1, 2, …
-        (``dim_delta`` = dim Δ_k, ``dim_e`` = dim E_k, ``projectable``: whether G_(k−1) was
+        ``bool(verdict)``: forward-flat. ``steps``: one :class:`~fldisc.verdict.Step` per
+        k = 1, 2, … (``test="flatness"``, ``i`` = k, ``dim`` = dim Δ_k, ``dim_projectable`` =
+        dim E_k, ``dim_with_inputs`` = dim G_(k−1), ``projectable``: whether G_(k−1) was
         projectable). ``static``: the static feedback linearizability verdict. ``witness`` on
-        failure: {"step": k, "dim": d}, the step where the sequence stopped growing below n.
+        failure: a :class:`~fldisc.verdict.Witness` of kind "stops growing" (``step`` = k,
+        ``dim`` = d: the sequence stopped growing below n) or "rank drop" (``point``: the
+        operating state, where dim Δ_k is d, below its generic value).
         ``guarantee``: what the random-point decision is worth. ``flat_output``: a flat output,
         or None.
 
@@ -280,7 +288,7 @@ def forward_flatness_test(dsys, at=None, method: str = "pointwise", progress=Non
     >>> d = fd.discrete_system([x1, x2, x3], [u1, u2], [x1 + u1, x2 + x3 * u1, x3 + u2])
     >>> v = fd.forward_flatness_test(d)
     >>> bool(v), bool(v.static), v.steps[0]
-    (True, False, FlatnessStep(k=1, dim_delta=1, dim_e=1, projectable=False, dim_g=2))
+    (True, False, Step(test='flatness', i=1, dim=1, dim_projectable=1, dim_with_inputs=2, projectable=False))
     """
     if method not in METHODS:
         raise InvalidInputError(f"forward_flatness_test: method must be one of {METHODS}, "

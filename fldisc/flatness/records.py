@@ -1,5 +1,5 @@
-"""The records of the forward-flatness test: one :class:`FlatnessStep` per step of the sequence,
-and the verdict type :class:`FlatnessVerdict`, a :class:`~fldisc.verdict.Verdict` with the static
+"""The verdict type of the forward-flatness test, :class:`FlatnessVerdict`: a
+:class:`~fldisc.verdict.Verdict` (its steps :class:`~fldisc.verdict.Step` records) with the static
 verdict, the guarantee and (when the system is forward-flat) a flat output.
 
 The flat output comes from :mod:`fldisc.flatness.flat_output`, built on top of the test: its
@@ -21,48 +21,17 @@ from .dual import dual_sequence, kernel_of_rref
 from .flat_output import flat_output_of
 
 
-@dataclass(frozen=True)
-class FlatnessStep:
-    """What step k of the sequence found (k = 1, 2, …).
-
-    Attributes
-    ----------
-    k : int
-        The step: Δ_k and E_k were computed from G_(k−1) = Δ_(k−1) ⊕ span{∂/∂u}.
-    dim_delta : int
-        dim Δ_k, a distribution on X (Δ_k = F_*(E_k)).
-    dim_e : int
-        dim E_k, the largest F-projectable subdistribution of G_(k−1), on X × U.
-    projectable : bool
-        Whether G_(k−1) was itself projectable (E_k = G_(k−1)).
-    dim_g : int
-        dim G_(k−1) = dim Δ_(k−1) + m.
-
-    Examples
-    --------
-    >>> from fldisc.flatness import FlatnessStep
-    >>> FlatnessStep(k=1, dim_delta=2, dim_e=2, projectable=True, dim_g=2)
-    FlatnessStep(k=1, dim_delta=2, dim_e=2, projectable=True, dim_g=2)
-    """
-
-    k: int
-    dim_delta: int
-    dim_e: int
-    projectable: bool
-    dim_g: int
-
-
 @dataclass(frozen=True, repr=False)
 class FlatnessVerdict(Verdict):
     """The verdict of :func:`~fldisc.flatness.forward_flatness_test`: a :class:`Verdict`
-    (``holds``: forward-flat; ``steps``: :class:`FlatnessStep` records) with more fields.
+    (``holds``: forward-flat; ``steps``: :class:`~fldisc.verdict.Step` records) with more fields.
 
     Attributes
     ----------
     holds, reason, witness, steps
-        As for every Verdict. On failure ``witness`` is {"step": k, "dim": d}: the step where
-        the sequence stopped growing, with d = dim Δ_k < n; or {"step": k, "point": …, "dim": d}
-        when a dimension drops at the operating point.
+        As for every Verdict. On failure ``witness`` is a :class:`~fldisc.verdict.Witness` of
+        kind "stops growing" (``step`` = k, ``dim`` = d = dim Δ_k < n) or "rank drop" (also
+        ``point``) when a dimension drops at the operating point.
     static : Verdict
         Static feedback linearizability: every G_(k−1) projectable and the sequence reaching n
         (the special case of the same sequence; Grizzle's test decides the same property).
@@ -89,7 +58,7 @@ class FlatnessVerdict(Verdict):
     >>> import sympy as sp, fldisc as fd
     >>> x1, x2, u = sp.symbols("x1 x2 u", real=True)
     >>> v = fd.forward_flatness_test(fd.discrete_system([x1, x2], [u], [x2, u]))
-    >>> bool(v), bool(v.static), [s.dim_delta for s in v.steps]
+    >>> bool(v), bool(v.static), [s.dim for s in v.steps]
     (True, True, [1, 2])
     >>> v.distributions[0].T, v.codistributions[0]
     (Matrix([[0, 1]]), Matrix([[1, 0]]))

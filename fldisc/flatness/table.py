@@ -169,7 +169,7 @@ def _row(label, d, pv, candidates, at, budget):
     elif v and candidates:
         y = tuple(candidates[0])
     return FlatnessRow(label, d.n, d.m, bool(g), bool(v), bool(v.static),
-                       tuple(s.dim_delta for s in v.steps), y, degrees, (g, v))
+                       tuple(s.dim for s in v.steps), y, degrees, (g, v))
 
 
 @dataclass(frozen=True)

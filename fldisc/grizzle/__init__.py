@@ -20,7 +20,7 @@ Two paths compute it:
 - ``method="symbolic"`` (:mod:`~fldisc.grizzle.symbolic`): the reference, with every object a
   sympy expression (sections of F by ``sympy.solve``, brackets by bordered minors).
 
-Both return the same records (:class:`~fldisc.grizzle.records.GrizzleStep`); the pointwise path
+Both return the same records (:class:`~fldisc.verdict.Step`, :class:`~fldisc.verdict.Witness`); the pointwise path
 builds the symbolic objects of a record only when they are accessed.
 
 Modules: ``problem`` (inputs), ``pointwise`` (the chains), ``decide`` (its verdict), ``symbolic``
@@ -33,7 +33,6 @@ from ..errors import InvalidInputError
 from ..verdict import Verdict
 from .decide import pointwise_test
 from .problem import prepare
-from .records import GrizzleStep, Witness
 from .symbolic import kernel_distribution, symbolic_test
 
 #: The methods of :func:`grizzle_test`.
@@ -72,13 +71,16 @@ def grizzle_test(dsys, at=None, u0=None, params=None, progress=None, method: str
     -------
     Verdict
         ``bool(verdict)`` is the answer; ``reason`` says how it was decided (the arithmetic, the
-        number of random points); ``steps`` are :class:`GrizzleStep` records; on failure at a
-        bracket, ``witness`` maps ``step``, ``fields`` (the two fields' labels), ``point`` (a point
-        where their bracket leaves Δ_i + K: rational when the scheme is rational), ``value`` (the
+        number of random points); ``steps`` are :class:`~fldisc.verdict.Step` records
+        (``test="grizzle"``: ``dim`` = dim Δ_i, ``dim_sum``, ``dim_intersection``, ``involutive``
+        for Δ_i + K, ``dim_next`` = dim D_(i+1), and Δ_i, D_i, D_(i+1) as ``Delta``, ``D``,
+        ``D_next``). On failure ``witness`` is a :class:`~fldisc.verdict.Witness`: of kind
+        "bracket" with ``step``, ``pair`` (the two fields' labels), ``point`` (a point where
+        their bracket leaves Δ_i + K: rational when the scheme is rational), ``value`` (the
         bracket there) and ``a``, ``b``, ``bracket`` (symbolic, built on access for the pointwise
-        path). When the sequence stops growing the witness is {"step", "dim"}; when a rank drops at
-        the operating point, {"step", "point"}; for a map that is not a submersion,
-        ("rank DF", rank).
+        path); "stops growing" with ``step`` and ``dim``; "rank drop" with ``step`` and
+        ``point`` (the operating point); "rank DF" with ``dim`` for a map that is not a
+        submersion.
 
     Raises
     ------
@@ -102,10 +104,10 @@ def grizzle_test(dsys, at=None, u0=None, params=None, progress=None, method: str
     >>> ex = fd.examples.paper_example()
     >>> euler = fd.euler_discretization(ex.extended, h)
     >>> v = fd.grizzle_test(euler, at=[0, 0, 0, 0, 0])
-    >>> bool(v), v.witness["step"], v.witness["fields"]
+    >>> bool(v), v.witness.step, v.witness.pair
     (False, 1, ('D1,1', 'K1'))
     >>> lifted = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), h)
-    >>> [s.dim_D_next for s in fd.grizzle_test(lifted).steps]
+    >>> [s.dim_next for s in fd.grizzle_test(lifted).steps]
     [2, 4, 5]
     """
     if method not in METHODS:
@@ -116,4 +118,4 @@ def grizzle_test(dsys, at=None, u0=None, params=None, progress=None, method: str
     return pointwise_test(pb, progress, timeout=timeout)
 
 
-__all__ = ["GrizzleStep", "METHODS", "Witness", "grizzle_test", "kernel_distribution"]
+__all__ = ["METHODS", "grizzle_test", "kernel_distribution"]

@@ -12,12 +12,12 @@ import sympy as sp
 from .._sym import simplify_zero
 from ..budget import Budget
 from ..errors import UndecidedError
-from ..verdict import Verdict
+from ..verdict import Verdict, Witness
 from ..pointwise.arith import ModPrime, OutsideDomain, Rationals, Reals, schwartz_zippel_bound
 from .pointwise import (CHAINS, Chain, PointwiseRun, Programs, _column_sizes, choose_arithmetic, generic_values,
                         newton_path, sympy_point)
 from .problem import Problem
-from .records import GrizzleStep, Witness
+from .records import bracket_witness, grizzle_step
 from .symbolic import SymbolicTrack
 
 SECTION = ("pointwise: the 1-jet of D_(i+1) at the image of the chain point, through a section σ of F "
@@ -250,7 +250,7 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
     >>> from fldisc.grizzle.problem import prepare
     >>> ex = fd.examples.unicycle()
     >>> v = pointwise_test(prepare(ex.scheme("euler", sp.Symbol("h", positive=True))))
-    >>> bool(v), [s.dim_D_next for s in v.steps], "60-digit floating point" in v.reason
+    >>> bool(v), [s.dim_next for s in v.steps], "60-digit floating point" in v.reason
     (True, [2, 4], True)
     """
     n = pb.n
@@ -262,7 +262,7 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
         track = SymbolicTrack(pb)
         opcheck = OperatingPoint(pb, progs) if pb.op is not None else None
         how = f"pointwise path: {A.description}; {chains} independent chains of points, generic ranks kept"
-        steps: list[GrizzleStep] = []
+        steps: list = []
         dim_prev = 0
         for i in range(n + 1):
             report.step(f"step {i}: Δ_{i} + K at the chain points", i)
@@ -271,22 +271,23 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
                 return Verdict(False, f"{pb.name}: F is not a submersion (generic rank DF = {res.rank_DF} < n = {n}); "
                                       f"a feedback-linearizable system is one (rank[A B] = n for a controllable "
                                       f"pair), so it is not feedback linearizable ({how}; {guarantee(A)})",
-                               witness=("rank DF", res.rank_DF))
+                               witness=Witness("grizzle", "rank DF", dim=res.rank_DF))
             dim_Delta, dim_sum, dim_K = res.dims
             labels = tuple(f"∂/∂{s}" for s in pb.u) + tuple(f"D{i},{j + 1}" for j in range(dim_prev))
             S_labels = labels + tuple(f"K{j + 1}" for j in range(dim_K))
             point = sympy_point(A, res.point) if not isinstance(A, ModPrime) else dict(res.point)
-            data = dict(i=i, Delta_labels=labels, dim_Delta=dim_Delta, dim_sum=dim_sum,
+            data = dict(i=i, labels=labels, dim=dim_Delta, dim_sum=dim_sum,
                         dim_intersection=dim_Delta + dim_K - dim_sum, point=point, track=track)
             if opcheck is not None:
                 r_op = opcheck.ranks(i)
                 for name, r, r0 in zip(("Δ", "Δ + K", "K"), (dim_Delta, dim_sum, dim_K), r_op):
                     if r0 != r:
-                        steps.append(GrizzleStep(**data))
+                        steps.append(grizzle_step(**data))
                         return Verdict(False, f"{pb.name}: at step {i}, {name} has rank {r0} at the operating "
                                               f"point {opcheck.where} instead of its generic rank {r}: the dimension of "
                                               f"Δ_{i} ∩ K is not constant there ({how}; {guarantee(A)})",
-                                       witness={"step": i, "point": pb.op}, steps=tuple(steps))
+                                       witness=Witness("grizzle", "rank drop", step=i, point=pb.op, dim=r0),
+                                       steps=tuple(steps))
             if res.failing is not None:
                 ca, cb, _ = res.failing
                 fields = (S_labels[ca], S_labels[cb])
@@ -298,17 +299,17 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
                 a_pos, b_pos = res.basis.index(ca), res.basis.index(cb)
                 exact = _bracket_certificate(A, res.dims, i)
                 inv = Verdict(False, f"[X{a_pos}, X{b_pos}] is not in the distribution ({how}; {exact})")
-                steps.append(GrizzleStep(**data, sum_involutive=inv))
-                witness = Witness({"step": i, "fields": fields, "columns": (ca, cb), "point": wpoint,
-                                   "value": value, "arithmetic": wdesc},
-                                  lambda key, i=i, ca=ca, cb=cb: track.bracket_part(i, ca, cb, key))
+                steps.append(grizzle_step(**data, involutive=inv))
+                witness = bracket_witness(i, fields, wpoint, value, wdesc,
+                                          lambda key, i=i, ca=ca, cb=cb: track.bracket_part(i, ca, cb, key),
+                                          columns=(ca, cb))
                 return Verdict(False, f"{pb.name} is not feedback linearizable: at step {i}, Δ_{i} + K is not "
                                       f"involutive: [{fields[0]}, {fields[1]}] leaves it ({how}; a point where it "
                                       f"does is in the witness; {exact})", witness=witness, steps=tuple(steps))
             r = len(res.basis)
             inv = Verdict(True, f"all {r * (r - 1) // 2} brackets of a basis of {r} fields lie in Δ_{i} + K at "
                                 f"the chain points ({how})")
-            steps.append(GrizzleStep(**data, sum_involutive=inv, dim_D_next=res.dim_next, section=SECTION))
+            steps.append(grizzle_step(**data, involutive=inv, dim_next=res.dim_next, section=SECTION))
             if res.dim_next == n:
                 return Verdict(True, f"{pb.name} is feedback linearizable: Δ_j + K involutive with constant "
                                      f"Δ_j ∩ K for j ≤ {i}, and D_{i + 1} = TX ({how}"
@@ -317,6 +318,7 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
             if res.dim_next <= dim_prev:
                 return Verdict(False, f"{pb.name} is not feedback linearizable: the sequence stops growing at "
                                       f"dim D_{i + 1} = {res.dim_next} < n = {n} ({how}; {guarantee(A)})",
-                               witness={"step": i, "dim": res.dim_next}, steps=tuple(steps))
+                               witness=Witness("grizzle", "stops growing", step=i, dim=res.dim_next),
+                               steps=tuple(steps))
             dim_prev = res.dim_next
         raise AssertionError("unreachable: the dimensions grow at every step")  # pragma: no cover

@@ -1,5 +1,5 @@
-"""The records a verdict of Grizzle's test carries: one :class:`GrizzleStep` per step of the
-recursion, and on failure a witness.
+"""The records a verdict of Grizzle's test carries: one :class:`~fldisc.verdict.Step` per step
+of the recursion (``test="grizzle"``), and on failure a :class:`~fldisc.verdict.Witness`.
 
 Both paths fill the same records. The dimensions, the involutivity verdict and the chain point
 are always there. The symbolic objects (Δ_i as a :class:`~fldisc.geometry.Distribution`, the
@@ -11,104 +11,96 @@ fast and a chapter that prints the objects still gets them.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from functools import cache
 
-from .._frozen import Frozen
+from ..verdict import Step, Witness
+
+#: The symbolic objects of a step of Grizzle's test.
+STEP_OBJECTS = ("Delta", "D", "D_next")
+
+#: The symbolic objects of a failing bracket.
+BRACKET_OBJECTS = ("a", "b", "bracket")
 
 
-class GrizzleStep(Frozen):
-    """What step i of the recursion found.
+def grizzle_step(i: int, labels, dim: int, dim_sum: int, dim_intersection: int, involutive=None,
+                 dim_next: int = 0, section: str = "", point=None, track=None, known=None) -> Step:
+    """The Step of step i: the objects in ``known`` as given, the others from ``track``.
 
-    Attributes
+    Parameters
     ----------
     i : int
-    Delta_labels : tuple of str
+    labels : sequence of str
         Names of the spanning fields of Δ_i (∂/∂u_j, then D{i},{j}).
-    dim_Delta, dim_sum, dim_intersection : int
+    dim, dim_sum, dim_intersection : int
         Generic dimensions of Δ_i, Δ_i + K and Δ_i ∩ K.
-    sum_involutive : Verdict or None
+    involutive : Verdict, optional
         Whether Δ_i + K is involutive (None when the step stopped before deciding it).
-    dim_D_next : int
+    dim_next : int, optional
         dim D_(i+1) (0 when the step failed before pushing forward).
-    section : str
+    section : str, optional
         How D_(i+1) was carried to X.
-    point : dict or None
-        The chain point {symbol: number} at which the pointwise path decided this step (its
-        coordinates are elements of the prime field for exact modular arithmetic); None for the
-        symbolic path.
-    Delta, D, D_next : Distribution, tuple, tuple
-        Δ_i on X × U, the fields of D_i and of D_(i+1) on X (sympy). Computed on first access
-        when the step comes from the pointwise path (that may take as long as the symbolic test).
+    point : dict, optional
+        The chain point at which the pointwise path decided this step.
+    track : SymbolicTrack, optional
+        Builds Δ_i, D_i and D_(i+1) on first access.
+    known : dict, optional
+        The objects already computed ("Delta", "D", "D_next").
+
+    Returns
+    -------
+    Step
+
+    Examples
+    --------
+    >>> st = grizzle_step(0, ("∂/∂u",), 1, 2, 0, known={"Delta": None, "D": (), "D_next": ()})
+    >>> st, st.D_next
+    (Step(test='grizzle', i=0, dim=1, labels=('∂/∂u',), dim_sum=2, dim_intersection=0, dim_next=0), ())
     """
+    known = dict(known or {})
 
-    def __init__(self, i, Delta_labels, dim_Delta=0, dim_sum=0, dim_intersection=0, sum_involutive=None,
-                 dim_D_next=0, section="", point=None, Delta=None, D=None, D_next=None, track=None):
-        self.i = i
-        self.Delta_labels = tuple(Delta_labels)
-        self.dim_Delta, self.dim_sum, self.dim_intersection = dim_Delta, dim_sum, dim_intersection
-        self.sum_involutive = sum_involutive
-        self.dim_D_next = dim_D_next
-        self.section = section
-        self.point = point
-        self._Delta, self._D, self._D_next = Delta, D, D_next
-        self._track = track
-        self._freeze()
+    def build(name: str):
+        if name in known:
+            return known[name]
+        if name == "Delta":
+            return track.delta(i)
+        if name == "D":
+            return track.fields(i)
+        return track.fields(i + 1) if dim_next else ()
 
-    @property
-    def Delta(self):
-        if self._Delta is None:
-            return self._track.delta(self.i)
-        return self._Delta
-
-    @property
-    def D(self) -> tuple:
-        if self._D is None:
-            return self._track.fields(self.i)
-        return self._D
-
-    @property
-    def D_next(self) -> tuple:
-        if self._D_next is None:
-            if self.dim_D_next == 0:
-                return ()
-            return self._track.fields(self.i + 1)
-        return self._D_next
-
-    def __repr__(self) -> str:
-        inv = "—" if self.sum_involutive is None else ("yes" if self.sum_involutive else "no")
-        return (f"GrizzleStep(i={self.i}, dim Δ={self.dim_Delta}, dim(Δ+K)={self.dim_sum}, "
-                f"dim(Δ∩K)={self.dim_intersection}, involutive={inv}, dim D_next={self.dim_D_next})")
+    return Step("grizzle", i, dim, involutive, tuple(labels), dim_sum, dim_intersection, dim_next,
+                section, point, symbolic_names=STEP_OBJECTS, build=build)
 
 
-class Witness(Mapping):
-    """The witness of a failing step: a read-only mapping. Keys ``step``, ``fields`` (the labels
-    of the two fields), ``point`` (where the bracket leaves Δ_i + K), ``value`` (the bracket
-    there), ``arithmetic`` (how point and value were computed) and, computed symbolically on
-    first access, ``a``, ``b`` (the two fields) and ``bracket`` ([a, b] = Db·a − Da·b)."""
+def bracket_witness(i: int, pair, point, value, arithmetic: str, build, columns=()) -> Witness:
+    """The Witness of a bracket that leaves Δ_i + K; ``build(name)`` makes a, b and the bracket
+    (called once per name).
 
-    _LAZY = ("a", "b", "bracket")
+    Parameters
+    ----------
+    i : int
+    pair : pair of str
+        The two fields' labels.
+    point : dict
+        Where the bracket leaves Δ_i + K.
+    value : sympy Matrix
+        The bracket there.
+    arithmetic : str
+        How ``point`` and ``value`` were computed.
+    build : callable
+        ``build(name)`` for name in "a", "b", "bracket".
+    columns : pair of int, optional
+        The two fields' positions in Δ_i + K.
 
-    def __init__(self, eager: dict, lazy):
-        self._eager = dict(eager)
-        self._lazy = lazy  # callable: key -> value
-        self._done: dict = {}
+    Returns
+    -------
+    Witness
 
-    def __getitem__(self, key):
-        if key in self._eager:
-            return self._eager[key]
-        if key in self._LAZY:
-            if key not in self._done:
-                self._done[key] = self._lazy(key)
-            return self._done[key]
-        raise KeyError(key)
-
-    def __iter__(self):
-        yield from self._eager
-        yield from self._LAZY
-
-    def __len__(self) -> int:
-        return len(self._eager) + len(self._LAZY)
-
-    def __repr__(self) -> str:
-        shown = ", ".join(f"{k!r}: {v!r}" for k, v in self._eager.items() if k not in ("value",))
-        return f"Witness({{{shown}, 'a', 'b', 'bracket': computed on access}})"
+    Examples
+    --------
+    >>> w = bracket_witness(1, ("D1,1", "K1"), {}, None, "exact", {"a": 1, "b": 2, "bracket": 3}.get)
+    >>> w, w.bracket
+    (Witness(test='grizzle', kind='bracket', step=1, pair=('D1,1', 'K1'), point={}), 3)
+    """
+    return Witness("grizzle", "bracket", step=i, pair=tuple(pair), point=point, value=value,
+                   columns=tuple(columns), arithmetic=arithmetic, symbolic_names=BRACKET_OBJECTS,
+                   build=cache(build))

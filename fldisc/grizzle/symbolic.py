@@ -25,10 +25,10 @@ from .._sym import GENERIC_POINTS, generic_rank, random_rational_points, rank_at
 from ..budget import Budget
 from ..errors import UndecidedError
 from ..geometry import Distribution, lie_bracket
-from ..verdict import Verdict
+from ..verdict import Verdict, Witness
 from . import atoms
 from .problem import Problem, chart_form
-from .records import GrizzleStep
+from .records import bracket_witness, grizzle_step
 
 
 def _kernel_fields(Q, x, u, symbols) -> list[sp.Matrix]:
@@ -181,7 +181,7 @@ def symbolic_test(pb: Problem, progress=None, timeout=None) -> Verdict:
     >>> from fldisc.grizzle.problem import prepare
     >>> ex = fd.examples.paper_example()
     >>> v = symbolic_test(prepare(ex.scheme("euler", sp.Symbol("h", positive=True))))
-    >>> bool(v), v.witness["fields"], v.steps[1].Delta_labels
+    >>> bool(v), v.witness.pair, v.steps[1].labels
     (False, ('D1,1', 'K1'), ('∂/∂mu1', '∂/∂mu2', 'D1,1', 'D1,2'))
     """
     with Budget(f"grizzle_test (symbolic) {pb.name}", progress, timeout, total=pb.n + 1) as report:
@@ -197,7 +197,7 @@ def _symbolic_run(pb: Problem, report: Budget) -> Verdict:
     if rank_DF < n:
         return Verdict(False, f"{pb.name}: F is not a submersion (generic rank DF = {rank_DF} < n = {n}); "
                               f"a feedback-linearizable system is one (rank[A B] = n for a controllable "
-                              f"pair), so it is not feedback linearizable", witness=("rank DF", rank_DF))
+                              f"pair), so it is not feedback linearizable", witness=Witness("grizzle", "rank DF", dim=rank_DF))
     track = SymbolicTrack(pb)
     report.step("the kernel K = ker DF", 0)
     K = track.K
@@ -209,38 +209,41 @@ def _symbolic_run(pb: Problem, report: Budget) -> Verdict:
     for i in range(n + 1):
         report.step(f"step {i}: Δ_{i} + K", i)
         Delta, labels = track.delta(i), track.labels(i)
-        step_data = dict(i=i, Delta_labels=labels, Delta=Delta, D=track.fields(i))
+        step_data = dict(i=i, labels=labels)
+        known = {"Delta": Delta, "D": track.fields(i)}
         S = Delta + K
         S_labels = labels + tuple(f"K{j + 1}" for j in range(len(K)))
         dim_Delta, dim_sum = Delta.rank(), S.rank()
-        step_data.update(dim_Delta=dim_Delta, dim_sum=dim_sum, dim_intersection=dim_Delta + K.rank() - dim_sum)
+        step_data.update(dim=dim_Delta, dim_sum=dim_sum, dim_intersection=dim_Delta + K.rank() - dim_sum)
         if op is not None:
             for name, dist, r in (("Δ", Delta, dim_Delta), ("Δ + K", S, dim_sum), ("K", K, m)):
                 r_op = generic_rank(dist.matrix.subs(op), params)  # at the point, h still generic
                 if r_op != r:
-                    steps.append(GrizzleStep(**step_data, D_next=()))
+                    steps.append(grizzle_step(**step_data, known={**known, "D_next": ()}))
                     return Verdict(False, f"{pb.name}: at step {i}, {name} has rank {r_op} at the operating "
                                           f"point instead of its generic rank {r}: the dimension of "
                                           f"Δ_{i} ∩ K is not constant there",
-                                   witness={"step": i, "point": op}, steps=tuple(steps))
+                                   witness=Witness("grizzle", "rank drop", step=i, point=op, dim=r_op),
+                                   steps=tuple(steps))
         report.step(f"step {i}: brackets of Δ_{i} + K", i)
         inv = S.is_involutive(symbolic=_is_rational(S.matrix, symbols))
         if not inv:
-            steps.append(GrizzleStep(**step_data, sum_involutive=inv, D_next=()))
+            steps.append(grizzle_step(**step_data, involutive=inv, known={**known, "D_next": ()}))
             w = inv.witness
             idx = S.basis_indices()
             point, value = _witness_point(S, w.bracket, symbols, dim_sum)
-            witness = {"step": i, "fields": (S_labels[idx[w.i]], S_labels[idx[w.j]]), "a": w.a, "b": w.b,
-                       "bracket": w.bracket, "point": point, "value": value,
-                       "arithmetic": "exact rational arithmetic at a random rational point"}
+            witness = bracket_witness(i, (S_labels[idx[w.i]], S_labels[idx[w.j]]), point, value,
+                                      "exact rational arithmetic at a random rational point",
+                                      {"a": w.a, "b": w.b, "bracket": w.bracket}.__getitem__,
+                                      columns=(idx[w.i], idx[w.j]))
             return Verdict(False, f"{pb.name} is not feedback linearizable: at step {i}, Δ_{i} + K is not "
-                                  f"involutive: [{witness['fields'][0]}, {witness['fields'][1]}] leaves it "
+                                  f"involutive: [{witness.pair[0]}, {witness.pair[1]}] leaves it "
                                   f"({inv.reason}; a rational point where it does is in the witness)",
                            witness=witness, steps=tuple(steps))
         report.step(f"step {i}: pushing Δ_{i} forward", i)
         D_next = track.fields(i + 1)
-        steps.append(GrizzleStep(**step_data, sum_involutive=inv, D_next=D_next, dim_D_next=len(D_next),
-                                 section=track.section(i + 1)))
+        steps.append(grizzle_step(**step_data, involutive=inv, dim_next=len(D_next),
+                                  section=track.section(i + 1), known={**known, "D_next": D_next}))
         if len(D_next) == n:
             return Verdict(True, f"{pb.name} is feedback linearizable: Δ_j + K involutive with constant "
                                  f"Δ_j ∩ K for j ≤ {i}, and D_{i + 1} = TX ({how}"
@@ -249,7 +252,8 @@ def _symbolic_run(pb: Problem, report: Budget) -> Verdict:
         if len(D_next) <= len(track.fields(i)):
             return Verdict(False, f"{pb.name} is not feedback linearizable: the sequence stops growing at "
                                   f"dim D_{i + 1} = {len(D_next)} < n = {n}",
-                           witness={"step": i, "dim": len(D_next)}, steps=tuple(steps))
+                           witness=Witness("grizzle", "stops growing", step=i, dim=len(D_next)),
+                           steps=tuple(steps))
     raise AssertionError("unreachable: the dimensions grow at every step")  # pragma: no cover
 
 

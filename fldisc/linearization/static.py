@@ -19,9 +19,9 @@ from ..errors import InvalidInputError
 from ..geometry import Distribution, ad
 from ..pointwise.series import Unsupported
 from ..systems import ControlAffineSystem
-from ..verdict import Verdict
-from .static_points import (POINTS, BracketFailure, Ledger, Points, StaticStep, SymbolicFields, certify,
-                            combine, degree_bounds, label, rank_at_operating_point)
+from ..verdict import Step, Verdict, Witness
+from .static_points import (POINTS, Ledger, Points, SymbolicFields, bracket_failure, certify, combine,
+                            degree_bounds, label, rank_at_operating_point, static_step)
 
 
 def require_system(system, owner: str) -> ControlAffineSystem:
@@ -108,10 +108,12 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None, method: st
     Returns
     -------
     Verdict
-        ``steps`` holds, for each i, a mapping with the fields spanning G_i (sympy; built when
-        read on the pointwise path), its rank and the involutivity verdict; a failure's witness
-        is the first bracket that leaves its G_i (a mapping with i, pair, a, b, bracket), or a
-        rank drop.
+        ``steps`` holds, for each i, a :class:`~fldisc.verdict.Step` (``test="static"``): its
+        rank ``dim``, the involutivity verdict ``involutive`` (i ≤ n − 2), the ``labels`` and
+        ``fields`` spanning G_i (sympy; built when read on the pointwise path). A failure's
+        witness is a :class:`~fldisc.verdict.Witness`: the first bracket that leaves its G_i
+        (kind "bracket": ``step``, ``pair``, ``a``, ``b``, ``bracket``), a rank drop at ``at``
+        (kind "rank drop") or a G_(n−1) of rank below n (kind "rank").
 
     Raises
     ------
@@ -139,7 +141,7 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None, method: st
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> v = fd.static_fl_test(ex.system)
-    >>> bool(v), v.witness["i"], v.witness["pair"]
+    >>> bool(v), v.witness.step, v.witness.pair
     (False, 0, ('g_1', 'g_2'))
     >>> bool(fd.static_fl_test(ex.extended))
     True
@@ -163,12 +165,10 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None, method: st
     return v if not note else Verdict(v.holds, f"{v.reason}; {note}", v.witness, v.steps)
 
 
-def _full_step(i: int, n: int, full: int, fields) -> dict:
+def _full_step(i: int, n: int, m: int, full: int, fields) -> Step:
     """Step i ≥ full, where G_full = TX: rank n, involutive, the same fields."""
-    step = {"i": i, "fields": fields, "rank": n}
-    if i <= n - 2:
-        step["involutive"] = Verdict(True, f"G_{i} ⊇ G_{full} = TX (rank n)")
-    return step
+    involutive = Verdict(True, f"G_{i} ⊇ G_{full} = TX (rank n)") if i <= n - 2 else None
+    return static_step(i, n, m, fields, full, involutive)
 
 
 def _symbolic(system, f, g, pp, point, budget) -> Verdict:
@@ -183,54 +183,60 @@ def _symbolic(system, f, g, pp, point, budget) -> Verdict:
     for i in range(n):
         budget.step(f"G_{i}")
         if full is not None:
-            steps.append(_full_step(i, n, full, steps[full]["fields"]))
+            steps.append(_full_step(i, n, m, full, steps[full].fields))
             continue
         if i > 0:
             last = [sp.ImmutableMatrix(ad(f, gk, x)) for gk in last]
             fields += last
         G = Distribution(fields, x, generic, near=near)
         rank = G.rank()
-        step = {"i": i, "fields": tuple(fields), "rank": rank}
-        steps.append(step)
         if point is not None:
             at_point = G.matrix.xreplace(point)
             r_op = generic_rank(at_point, generic, what=f"G_{i} at the operating point") if generic \
                 else rank_at(at_point, {}, f"G_{i} at the operating point")
             if r_op != rank:
+                steps.append(static_step(i, rank, m, tuple(fields), i))
                 return _rank_drop(i, rank, r_op, point, steps)
         if rank == n:
             full = i
-            if i <= n - 2:
-                step["involutive"] = Verdict(True, f"G_{i} = TX (rank n)")
+            steps.append(static_step(i, rank, m, tuple(fields), i,
+                                     Verdict(True, f"G_{i} = TX (rank n)") if i <= n - 2 else None))
             continue
-        if i <= n - 2:
-            inv = G.is_involutive()
-            step["involutive"] = inv
-            if not inv:
-                w = inv.witness
-                chosen = G.basis_indices()
-                pair = (label(chosen[w.i], m), label(chosen[w.j], m))
-                return Verdict(False, f"G_{i} is not involutive: [{pair[0]}, {pair[1]}] leaves it "
-                                      f"(generic rank, {GENERIC_POINTS} random rational points); "
-                                      f"{_hint(system)}",
-                               witness={"i": i, "pair": pair, "a": w.a, "b": w.b, "bracket": w.bracket},
-                               steps=tuple(steps))
-    if steps[-1]["rank"] < n:
+        inv = G.is_involutive() if i <= n - 2 else None
+        steps.append(static_step(i, rank, m, tuple(fields), i, inv))
+        if inv is not None and not inv:
+            w = inv.witness
+            chosen = G.basis_indices()
+            pair = (label(chosen[w.i], m), label(chosen[w.j], m))
+            return Verdict(False, f"G_{i} is not involutive: [{pair[0]}, {pair[1]}] leaves it "
+                                  f"(generic rank, {GENERIC_POINTS} random rational points); "
+                                  f"{_hint(system)}",
+                           witness=_symbolic_bracket(i, pair, w, chosen), steps=tuple(steps))
+    if steps[-1].dim < n:
         return _no_full_rank(system, steps)
     return Verdict(True, f"G_0..G_{n - 2} involutive, G_{n - 1} of rank {n} ({where}; generic ranks "
                          f"at {GENERIC_POINTS} random rational points)", steps=tuple(steps))
 
 
+def _symbolic_bracket(i: int, pair, w, chosen) -> Witness:
+    objects = {"a": w.a, "b": w.b, "bracket": w.bracket}
+    return Witness("static", "bracket", step=i, pair=pair, columns=(chosen[w.i], chosen[w.j]),
+                   symbolic_names=tuple(objects), build=objects.__getitem__)
+
+
 def _rank_drop(i, rank, r_op, point, steps) -> Verdict:
     return Verdict(False, f"G_{i} has generic rank {rank} but rank {r_op} at "
                           f"{tuple(point.values())}: its rank is not constant there",
-                   witness=("rank drop", i, point), steps=tuple(steps))
+                   witness=Witness("static", "rank drop", step=i, point=point, dim=r_op),
+                   steps=tuple(steps))
 
 
 def _no_full_rank(system, steps) -> Verdict:
     n = system.n
-    return Verdict(False, f"G_{n - 1} has rank {steps[-1]['rank']} < n = {n}: not controllable "
-                          f"in the sense of the test", witness=("rank", n - 1), steps=tuple(steps))
+    rank = steps[-1].dim
+    return Verdict(False, f"G_{n - 1} has rank {rank} < n = {n}: not controllable "
+                          f"in the sense of the test", witness=Witness("static", "rank", step=n - 1, dim=rank),
+                   steps=tuple(steps))
 
 
 def _pointwise(system, f, g, pp, point, budget) -> Verdict:
@@ -247,7 +253,7 @@ def _pointwise(system, f, g, pp, point, budget) -> Verdict:
     for i in range(n):
         budget.step(f"G_{i}")
         if full is not None:
-            steps.append(StaticStep(i, n, symbolic, full, _full_step(i, n, full, ()).get("involutive")))
+            steps.append(_full_step(i, n, m, full, symbolic))
             continue
         involution = i <= n - 2
         res, where_k, agree = combine(pts.steps(i, involution))
@@ -255,24 +261,24 @@ def _pointwise(system, f, g, pp, point, budget) -> Verdict:
         if point is not None:
             r_op = rank_at_operating_point(pts, point, i)
             if r_op != res.rank:
-                steps.append(StaticStep(i, res.rank, symbolic, i))
+                steps.append(static_step(i, res.rank, m, symbolic, i))
                 return _rank_drop(i, res.rank, r_op, point, steps)
         if res.rank == n:
             full = i
-            steps.append(StaticStep(i, n, symbolic, i,
-                                    Verdict(True, f"G_{i} = TX (rank n)") if involution else None))
+            steps.append(static_step(i, n, m, symbolic, i,
+                                     Verdict(True, f"G_{i} = TX (rank n)") if involution else None))
             continue
         if not involution:
-            steps.append(StaticStep(i, res.rank, symbolic, i))
+            steps.append(static_step(i, res.rank, m, symbolic, i))
             continue
         if res.failing is not None:
-            steps.append(StaticStep(i, res.rank, symbolic, i, Verdict(False, f"a bracket leaves G_{i}")))
+            steps.append(static_step(i, res.rank, m, symbolic, i, Verdict(False, f"a bracket leaves G_{i}")))
             return _bracket_failure(system, pts, symbolic, ledger, res, where_k, steps)
         r = res.rank
         ledger.brackets(i, r, r * (r - 1) // 2, agree)
-        steps.append(StaticStep(i, r, symbolic, i, Verdict(
+        steps.append(static_step(i, r, m, symbolic, i, Verdict(
             True, f"all {r * (r - 1) // 2} brackets of a basis of {r} fields lie in G_{i} at the points")))
-    if steps[-1]["rank"] < n:
+    if steps[-1].dim < n:
         return _no_full_rank_points(system, steps, pts, ledger)
     return Verdict(True, f"G_0..G_{n - 2} involutive, G_{n - 1} of rank {n} ({where}; {_how(pts, ledger)})",
                    steps=tuple(steps))
@@ -295,8 +301,8 @@ def _bracket_failure(system, pts, symbolic, ledger, res, k, steps) -> Verdict:
     i, m = res.i, system.m
     a, b = res.failing[:2]
     cert = certify(pts, i, (a, b))
-    witness = BracketFailure(i, (a, b), m, symbolic, pts.point_of(k), cert)
-    pair = witness["pair"]
+    witness = bracket_failure(i, (a, b), m, symbolic, pts.point_of(k), cert)
+    pair = witness.pair
     if cert is not None:
         how = (f"exact certificate: at the rational point {tuple(cert.values())} the bracket lies "
                f"outside G_{i} (exact rational arithmetic), so G_{i} is not involutive near it or "

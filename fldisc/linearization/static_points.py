@@ -23,9 +23,8 @@ the conditions fail near it.
 from __future__ import annotations
 
 import random
-from collections.abc import Mapping
 from fractions import Fraction
-from functools import cached_property
+from functools import cache
 
 import sympy as sp
 
@@ -35,6 +34,7 @@ from ..geometry import ad, lie_bracket
 from ..pointwise.arith import OutsideDomain
 from ..pointwise.lie import step_at
 from ..pointwise.series import SMALL_PRIME, Backend, FlowSeries, choose_backend
+from ..verdict import Step, Witness
 
 #: Independent random points per decision.
 POINTS = 2
@@ -104,56 +104,42 @@ class SymbolicFields:
         return tuple(v for level in self.levels[:i + 1] for v in level)
 
 
-class StaticStep(Mapping):
-    """One step of the pointwise static test, read like the symbolic path's dict: ``i``,
-    ``rank``, ``involutive`` (for i ≤ n − 2) and ``fields`` (sympy, computed when read).
+def static_step(i: int, rank: int, m: int, fields, upto: int, involutive=None) -> Step:
+    """The Step of G_i: its rank, its involutivity and the fields spanning it (sympy, built when
+    read from a :class:`SymbolicFields`, or given as a tuple).
 
     Parameters
     ----------
-    i, rank : int
-    fields : SymbolicFields
+    i, rank, m : int
+    fields : SymbolicFields or tuple of sympy Matrix
     upto : int
         The level whose fields span this G_i (i, or the first full one).
     involutive : Verdict, optional
 
-    Attributes
-    ----------
-    keys
-        "i", "rank", ("involutive"), "fields".
+    Returns
+    -------
+    Step
+        ``test="static"``, ``dim`` the rank, ``labels`` the names of the spanning fields.
 
     Examples
     --------
     >>> import fldisc as fd
     >>> st = fd.static_fl_test(fd.examples.paper_example().extended).steps[1]
-    >>> st["i"], st["rank"], len(st["fields"])
-    (1, 4, 4)
+    >>> st.i, st.dim, st.labels[2], len(st.fields)
+    (1, 4, 'ad_f g_1', 4)
     """
+    labels = tuple(label(p, m) for p in range((upto + 1) * m))
 
-    def __init__(self, i: int, rank: int, fields: SymbolicFields, upto: int, involutive=None):
-        self._data = {"i": i, "rank": rank}
-        if involutive is not None:
-            self._data["involutive"] = involutive
-        self._fields, self._upto = fields, upto
+    def build(name: str) -> tuple:
+        return fields.upto(upto) if isinstance(fields, SymbolicFields) else tuple(fields)
 
-    def __getitem__(self, key):
-        if key == "fields":
-            return self._fields.upto(self._upto)
-        return self._data[key]
-
-    def __iter__(self):
-        return iter(list(self._data) + ["fields"])
-
-    def __len__(self) -> int:
-        return len(self._data) + 1
-
-    def __repr__(self) -> str:
-        return f"StaticStep({self._data})"
+    return Step("static", i, rank, involutive, labels, symbolic_names=("fields",), build=build)
 
 
-class BracketFailure(Mapping):
-    """The witness of a non-involutive G_i: ``i``, ``pair`` (the two fields' names), ``point``
-    (where it was decided), ``certificate`` (the exact rational point, or None), and, computed
-    when read, ``a``, ``b`` and ``bracket`` as sympy fields.
+def bracket_failure(i: int, positions, m: int, fields: SymbolicFields, point, certificate) -> Witness:
+    """The Witness of a non-involutive G_i: ``step``, ``pair`` (the two fields' names), ``point``
+    (where it was decided), ``certificate`` (the exact rational point, or None), and, built when
+    read, ``a``, ``b`` and ``bracket`` as sympy fields.
 
     Parameters
     ----------
@@ -165,43 +151,26 @@ class BracketFailure(Mapping):
     point : dict
     certificate : dict or None
 
-    Attributes
-    ----------
-    keys
-        "i", "pair", "point", "certificate", "a", "b", "bracket".
+    Returns
+    -------
+    Witness
 
     Examples
     --------
     >>> import fldisc as fd
     >>> w = fd.static_fl_test(fd.examples.paper_example().system).witness
-    >>> w["i"], w["pair"], w["bracket"].T
+    >>> w.step, w.pair, w.bracket.T
     (0, ('g_1', 'g_2'), Matrix([[0, 0, 0, 1]]))
     """
+    @cache
+    def objects() -> dict:
+        spanning = fields.upto(i)
+        a, b = (spanning[p] for p in positions)
+        return {"a": a, "b": b, "bracket": sp.ImmutableMatrix(lie_bracket(a, b, fields.x))}
 
-    def __init__(self, i, positions, m, fields: SymbolicFields, point, certificate):
-        self._fields, self._pos, self._m = fields, positions, m
-        self._data = {"i": i, "pair": tuple(label(p, m) for p in positions), "point": point,
-                      "certificate": certificate}
-
-    @cached_property
-    def _symbolic(self):
-        fields = self._fields.upto(self._data["i"])
-        a, b = (fields[p] for p in self._pos)
-        return {"a": a, "b": b, "bracket": sp.ImmutableMatrix(lie_bracket(a, b, self._fields.x))}
-
-    def __getitem__(self, key):
-        if key in ("a", "b", "bracket"):
-            return self._symbolic[key]
-        return self._data[key]
-
-    def __iter__(self):
-        return iter(list(self._data) + ["a", "b", "bracket"])
-
-    def __len__(self) -> int:
-        return len(self._data) + 3
-
-    def __repr__(self) -> str:
-        return f"BracketFailure(i={self._data['i']}, pair={self._data['pair']})"
+    return Witness("static", "bracket", step=i, pair=tuple(label(p, m) for p in positions), point=point,
+                   certificate=certificate, columns=tuple(positions), symbolic_names=("a", "b", "bracket"),
+                   build=lambda name: objects()[name])
 
 
 # --- degree bounds -----------------------------------------------------------------------------

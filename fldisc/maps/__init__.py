@@ -20,7 +20,7 @@ P^i(x, v) = R_Φ^i(Φ(x), DΦ(x)v). Because ψ is a local diffeomorphism, the ax
 be decided on the images without ever writing Φ⁻¹.
 """
 
-from .axioms import is_discretization_map, is_symmetric, require_discretization_map
+from .axioms import discretization_map_test, is_symmetric, require_discretization_map
 from .base import (
                    AffineMap,
                    DiscretizationMap,
@@ -32,5 +32,5 @@ from .base import (
 from .lift import LiftedMap, lift_map
 
 __all__ = ["AffineMap", "DiscretizationMap", "LiftedMap", "backward_euler_map", "forward_euler_map",
-           "is_discretization_map", "is_symmetric", "lift_map", "midpoint_map", "require_discretization_map",
+           "discretization_map_test", "is_symmetric", "lift_map", "midpoint_map", "require_discretization_map",
            "theta_map"]

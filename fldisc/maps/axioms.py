@@ -6,7 +6,7 @@ import sympy as sp
 
 from .._sym import as_count, residual_is_zero
 from ..errors import DimensionError, NotADiscretizationMapError
-from ..verdict import Verdict
+from ..verdict import Verdict, Witness
 from .base import DiscretizationMap, _require_map, _vec
 from .lift import LiftedMap
 
@@ -15,23 +15,24 @@ def _fibre_jacobian(P: sp.Matrix, v: sp.Matrix, zero: dict) -> sp.Matrix:
     return P.jacobian(v).subs(zero)
 
 
-def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
+def discretization_map_test(R: DiscretizationMap, n: int) -> Verdict:
     """Both axioms of a discretization map on ℝⁿ, decided symbolically on the images in the
     chart ψ: (i) P^i(x, 0) = ψ(x) for i = 1, 2; (ii) Dψ(x)⁻¹(∂_ẋ P² − ∂_ẋ P¹)(x, 0) = I.
 
-    The witness of a failure is ``("axiom (i)", residual)`` or ``("axiom (ii)", residual)``.
+    The witness of a failure is a :class:`~fldisc.verdict.Witness` of kind "axiom (i)" or
+    "axiom (ii)", its ``value`` the residual that is not zero.
 
     Parameters
     ----------
     R : DiscretizationMap
     n : int
-        The dimension, ≥ 1. A map with a fixed other dimension fails (witness
-        ``("dimension", n)``).
+        The dimension, ≥ 1. A map with a fixed other dimension fails (witness of kind
+        "dimension", ``dim`` = n).
 
     Returns
     -------
     Verdict
-        ``steps`` holds the simplified residuals of the axioms checked.
+        ``steps`` holds (name, simplified residual) pairs for the axioms checked.
 
     Raises
     ------
@@ -41,18 +42,18 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
     Examples
     --------
     >>> import fldisc as fd
-    >>> bool(fd.is_discretization_map(fd.midpoint_map(), 3))
+    >>> bool(fd.discretization_map_test(fd.midpoint_map(), 3))
     True
-    >>> v = fd.is_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1)
-    >>> bool(v), v.witness
-    (False, ('axiom (ii)', Matrix([[2]])))
+    >>> v = fd.discretization_map_test(fd.AffineMap(0, 2, "x + 2v"), 1)
+    >>> bool(v), v.witness.kind, v.witness.value
+    (False, 'axiom (ii)', Matrix([[2]]))
     """
-    _require_map(R, "is_discretization_map")
-    n = as_count(n, "the dimension n", "is_discretization_map")
+    _require_map(R, "discretization_map_test")
+    n = as_count(n, "the dimension n", "discretization_map_test")
     try:
         R._check_dim(n)
     except DimensionError as exc:
-        return Verdict(False, str(exc), witness=("dimension", n))
+        return Verdict(False, str(exc), witness=Witness("discretization map", "dimension", dim=n))
     x, v = _vec("x", n), _vec("dx", n)
     if isinstance(R, LiftedMap):
         x = sp.Matrix(R.linearization.system.x)
@@ -65,7 +66,7 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
         ok, res = residual_is_zero(P.subs(zero) - psi)
         steps.append((f"axiom (i), R^{i}(x, 0) − x under ψ", res))
         if not ok:
-            return Verdict(False, f"{R.name}: axiom (i) fails, R^{i}(x, 0) ≠ x", witness=("axiom (i)", res),
+            return Verdict(False, f"{R.name}: axiom (i) fails, R^{i}(x, 0) ≠ x", witness=Witness("discretization map", "axiom (i)", value=res),
                            steps=tuple(steps))
     D = _fibre_jacobian(P2, v, zero) - _fibre_jacobian(P1, v, zero)
     Dpsi = psi.jacobian(x)
@@ -73,7 +74,8 @@ def is_discretization_map(R: DiscretizationMap, n: int) -> Verdict:
     steps.append(("axiom (ii), (∂_ẋ P² − ∂_ẋ P¹) − Dψ at ẋ = 0", res))
     if not ok:
         return Verdict(False, f"{R.name}: axiom (ii) fails, T R² − T R¹ ≠ id at the zero section",
-                       witness=("axiom (ii)", (Dpsi.inv() * D).applyfunc(sp.simplify)), steps=tuple(steps))
+                       witness=Witness("discretization map", "axiom (ii)", value=(Dpsi.inv() * D).applyfunc(sp.simplify)),
+                       steps=tuple(steps))
     return Verdict(True, f"{R.name}: both axioms hold on ℝ^{n} (symbolic)", steps=tuple(steps))
 
 
@@ -89,7 +91,7 @@ def require_discretization_map(R: DiscretizationMap, n: int) -> None:
     Returns
     -------
     None
-        When both axioms hold (see :func:`is_discretization_map`).
+        When both axioms hold (see :func:`discretization_map_test`).
 
     Raises
     ------
@@ -108,7 +110,7 @@ def require_discretization_map(R: DiscretizationMap, n: int) -> None:
     ...
     fldisc.errors.NotADiscretizationMapError: x + 2v: axiom (ii) fails, T R² − T R¹ ≠ id at the zero section
     """
-    verdict = is_discretization_map(R, n)
+    verdict = discretization_map_test(R, n)
     if not verdict:
         raise NotADiscretizationMapError(verdict.reason)
 

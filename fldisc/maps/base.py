@@ -59,7 +59,7 @@ class DiscretizationMap(Frozen):
     >>> import sympy as sp, fldisc as fd
     >>> a, b = sp.symbols("a b")
     >>> R = fd.DiscretizationMap([a - b / 2], [a + b / 2 + b**2], [a], [b], name="curved midpoint")
-    >>> bool(fd.is_discretization_map(R, 1)), bool(fd.is_symmetric(R))
+    >>> bool(fd.discretization_map_test(R, 1)), bool(fd.is_symmetric(R))
     (True, False)
     """
 
@@ -173,7 +173,7 @@ class AffineMap(DiscretizationMap):
     z⁺ = A_h z + B_h v with A_h = (I − θhA)⁻¹(I + (1 − θ)hA), B_h = (I − θhA)⁻¹hB.
 
     Defined on every ℝⁿ (``dim`` is None). The constructor does not check the axiom b − a = 1:
-    :func:`is_discretization_map` does, and every scheme builder calls it.
+    :func:`discretization_map_test` does, and every scheme builder calls it.
 
     Parameters
     ----------
@@ -194,7 +194,7 @@ class AffineMap(DiscretizationMap):
     >>> R = fd.AffineMap(-0.5, 0.5, "my midpoint")
     >>> R.a, R.b, R.theta
     (-1/2, 1/2, 1/2)
-    >>> bool(fd.is_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1))
+    >>> bool(fd.discretization_map_test(fd.AffineMap(0, 2, "x + 2v"), 1))
     False
     """
 

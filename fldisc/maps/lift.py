@@ -41,7 +41,7 @@ class LiftedMap(DiscretizationMap):
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> RM = fd.lift_map(fd.forward_euler_map(), ex.linearization)
-    >>> RM.dim, bool(fd.is_discretization_map(RM, 5))
+    >>> RM.dim, bool(fd.discretization_map_test(RM, 5))
     (5, True)
     """
 
@@ -152,7 +152,7 @@ def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
     """The lift (Φ⁻¹ × Φ⁻¹) ∘ R ∘ TΦ of a map R on the linear coordinates (paper: ``r_lift``).
 
     By Proposition ``r_lift`` the lift of a discretization map through a diffeomorphism is a
-    discretization map; :func:`is_discretization_map` confirms it symbolically.
+    discretization map; :func:`discretization_map_test` confirms it symbolically.
 
     Parameters
     ----------
@@ -175,7 +175,7 @@ def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> RM = fd.lift_map(fd.midpoint_map(), ex.linearization)
-    >>> RM, bool(fd.is_discretization_map(RM, 5))
+    >>> RM, bool(fd.discretization_map_test(RM, 5))
     (LiftedMap(midpoint map), True)
     """
     return LiftedMap(R, lin)

@@ -329,7 +329,7 @@ def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h,
     -------
     FLScheme
         In z = Φ(ξ) and with its discrete feedback, z_{k+1} = A_h z_k + B_h v_k (see
-        :meth:`FLScheme.certificate`).
+        :meth:`FLScheme.verify`).
 
     Raises
     ------
@@ -348,7 +348,7 @@ def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h,
     >>> import sympy as sp, fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> scheme = fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), 0.01)
-    >>> bool(scheme.certificate(at=ex.x0))
+    >>> bool(scheme.verify(at=ex.x0))
     True
     """
     from ..linearization import Linearization

@@ -196,8 +196,8 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
         lin._check_regular(xi, pv)
         return lin._feedback_fun(xi, v, pv)[:, 0]
 
-    def certificate(self, at=None, samples: int = 5, h_value: float | None = None, seed: int = 0,
-                    radius: float = 0.1, params=None, progress=None, timeout=None) -> Verdict:
+    def verify(self, at=None, samples: int = 5, h_value: float | None = None, seed: int = 0,
+               radius: float = 0.1, params=None, progress=None, timeout=None) -> Verdict:
         """Check that z_{k+1} = e^{Ah}z_k + Γ_h B v_k under μ_k = α̃(ξ_k) + β̃(ξ_k)v_k.
 
         Symbolic: v̄(ξ, α̃ + β̃v) − v ≡ 0 and V(ξ, μ) = AΦ + Bv̄(ξ, μ). Numeric: at ``samples``
@@ -232,7 +232,7 @@ class ExactScheme(CompiledLinearForm, DiscreteSystem):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> bool(fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01).certificate(at=ex.x0))
+        >>> bool(fd.schemes.lifted_exact(ex.extended, ex.linearization, 0.01).verify(at=ex.x0))
         True
         """
         with Budget(f"{self.name}: certificate", progress, timeout) as budget:

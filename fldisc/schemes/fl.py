@@ -37,7 +37,7 @@ class FLScheme(DiscreteSystem):
     :meth:`feedback` (ξ_k, v_k) ↦ μ_k = α(y_k) + β(y_k)v_k, where the base point y_k solves
     Φ(y_k) = (I − θhA)⁻¹(Φ(ξ_k) + θhBv_k). For θ = 0 (forward map) y_k = ξ_k and the feedback is
     the paper's μ_k = α(ξ_k) + β(ξ_k)v_k; for θ ≠ 0 that formula is not exact (see
-    :meth:`certificate` with ``feedback="paper"``).
+    :meth:`verify` with ``feedback="paper"``).
 
     Built by :func:`~fldisc.schemes.fl_discretization`, which checks the arguments.
 
@@ -354,9 +354,9 @@ class FLScheme(DiscreteSystem):
         return None if self._target is None else sp.ImmutableMatrix(self._target)
 
     # --- the certificate ----------------------------------------------------------------------
-    def certificate(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
-                    seed: int = 0, radius: float = 0.1, params=None, method: str = "numeric",
-                    points: int = 3, progress=None, timeout=None) -> Verdict:
+    def verify(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
+               seed: int = 0, radius: float = 0.1, params=None, method: str = "numeric",
+               points: int = 3, progress=None, timeout=None) -> Verdict:
         """Check that z_{k+1} = A_h z_k + B_h v_k under the discrete feedback.
 
         The claim rests on three identities, with μ = α(y) + β(y)v, X = F + Gμ and ζ = Φ(y):
@@ -440,12 +440,12 @@ class FLScheme(DiscreteSystem):
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
         >>> s = fd.fl_discretization(ex.extended, ex.linearization, fd.midpoint_map(), 0.01)
-        >>> v = s.certificate(at=ex.x0)
+        >>> v = s.verify(at=ex.x0)
         >>> bool(v), "Schwartz–Zippel" in v.reason
         (True, True)
-        >>> bool(s.certificate(at=ex.x0, method="symbolic"))
+        >>> bool(s.verify(at=ex.x0, method="symbolic"))
         True
-        >>> bool(s.certificate(at=ex.x0, feedback="paper"))
+        >>> bool(s.verify(at=ex.x0, feedback="paper"))
         False
         """
         owner = f"{self.name}: certificate"

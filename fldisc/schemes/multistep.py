@@ -269,7 +269,7 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
 
     def paper_feedback(self, X, v, params=None) -> np.ndarray:
         """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, the continuous-time law at the current state (not exact for a
-        two-step scheme: see :meth:`certificate` with ``feedback="paper"``).
+        two-step scheme: see :meth:`verify` with ``feedback="paper"``).
 
         Parameters
         ----------

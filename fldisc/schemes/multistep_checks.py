@@ -80,9 +80,9 @@ class TwoStepChecks:
         return np.array(out)
 
     # --- the certificate ---------------------------------------------------------------------
-    def certificate(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
-                    seed: int = 0, radius: float = 0.1, params=None, progress=None,
-                    timeout=None) -> Verdict:
+    def verify(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
+               seed: int = 0, radius: float = 0.1, params=None, progress=None,
+               timeout=None) -> Verdict:
         """Check that Z_{k+1} = 𝔄Z_k + 𝔅v_k, Z_k = (Φ(ξ_{k−1}), Φ(ξ_k)), under the discrete feedback.
 
         Symbolic part (``feedback=None``): the identity V(ξ, μ) = AΦ + B(Γμ + b) (for a free μ),
@@ -127,7 +127,7 @@ class TwoStepChecks:
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
         >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
-        >>> bool(ab2.certificate(at=ex.x0)), bool(ab2.certificate(at=ex.x0, feedback="paper"))
+        >>> bool(ab2.verify(at=ex.x0)), bool(ab2.verify(at=ex.x0, feedback="paper"))
         (True, False)
         """
         with Budget(f"{self.name}: certificate", progress, timeout) as budget:
