@@ -111,7 +111,7 @@ def casadi_runs(ex, h, K):
         import casadi as ca
     except ImportError:
         return None, "CasADi is not installed (pip install -e '.[bench]')"
-    K_gain = np.asarray(ex.controller.gain, float)
+    K_gain = np.asarray(ex.controller.K, float)
     xi = ca.SX.sym("xi", 5)
     x1, x2, x3, x4, w = (xi[i] for i in range(5))
     z = ca.vertcat(x1 - x2**2, x2, w * x4 + x3, x4, w * x3 + w)

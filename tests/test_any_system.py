@@ -115,7 +115,7 @@ def test_states_named_like_the_new_inputs():
     z = lin.phi_numeric(point, params=ex.params)
     a = float(lin.alpha[0].subs({**dict(zip(ex.system.x, point)), **ex.params}))
     beta = float(lin.beta[0, 0].subs({**dict(zip(ex.system.x, point)), **ex.params}))
-    np.testing.assert_allclose(law(point), [a + beta * (law.gain @ z)[0]], rtol=1e-12)
+    np.testing.assert_allclose(law(point), [a + beta * (law.K @ z)[0]], rtol=1e-12)
 
 
 def test_states_named_like_the_linear_coordinates():
@@ -162,7 +162,7 @@ def test_every_method_gives_the_same_trajectory(name):
     T = min(ex.T, 100 * ex.h)
     for kind in ("euler", "lifted forward", "lifted midpoint"):
         scheme = ex.scheme(kind)
-        law = fd.LinearLaw(ex.controller.gain) if kind == "lifted midpoint" else ex.controller
+        law = fd.LinearLaw(ex.controller.K) if kind == "lifted midpoint" else ex.controller
         runs = [fd.simulate(scheme, ex.x0, law, T=T, params=ex.params or None, method=m)
                 for m in fd.simulation.methods_for(scheme, law)]
         for traj in runs:
@@ -243,7 +243,7 @@ def test_examples_and_results_are_immutable(paper):
     with pytest.raises(ValueError):
         traj.x[0, 0] = 1.0
     with pytest.raises(ValueError):
-        paper.controller.gain[0, 0] = 1.0
+        paper.controller.K[0, 0] = 1.0
 
 
 # --- 7. no vacuous answers --------------------------------------------------------------------

@@ -124,7 +124,7 @@ ROWS = [
     ("global_error: None", lambda: fd.global_error(None, TRAJ), E.InvalidInputError, "global_error"),
     ("observed_order: one", lambda: fd.simulation.observed_order([1.0], [0.1]), E.InvalidInputError, "at least two"),
     ("observed_order: zero", lambda: fd.simulation.observed_order([0.0, 1.0], [0.1, 0.2]), E.InvalidInputError, "positive"),
-    ("closed_loop_matrix: euler", lambda: fd.simulation.closed_loop_matrix(EUL, EX.controller.gain, 0.01), E.InvalidInputError, "FL scheme"),
+    ("closed_loop_matrix: euler", lambda: fd.simulation.closed_loop_matrix(EUL, EX.controller.K, 0.01), E.InvalidInputError, "FL scheme"),
     ("initial_state: nan", lambda: fd.simulation.initial_state(LIN, [NAN] * 5, EX.x0), E.NonFiniteError, "initial_state"),
     ("initial_state: no preimage", lambda: fd.simulation.initial_state(LIN, [0, 0, 0, 1, 1], EX.x0), E.DomainError, "outside the domain"),
     ("Example.scheme", lambda: EX.scheme("rk4"), E.InvalidInputError, "scheme must be"),
@@ -184,7 +184,7 @@ def test_numeric_entry_points_never_return_nan(x, v, hv):
     _finite_or_error(lambda: FWD.step(x, v, h=hv))
     _finite_or_error(lambda: MID.feedback(x, v, h=hv))
     _finite_or_error(lambda: fd.simulate(FWD, x, EX.controller, hv, 10 * hv, on_failure="return"))
-    _finite_or_error(lambda: fd.simulate(MID, x, fd.LinearLaw(EX.controller.gain), hv, 5 * hv, on_failure="return"))
+    _finite_or_error(lambda: fd.simulate(MID, x, fd.LinearLaw(EX.controller.K), hv, 5 * hv, on_failure="return"))
 
 
 MORE_ROWS = [

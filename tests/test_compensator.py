@@ -64,7 +64,7 @@ def test_closed_loop_on_the_plant_equals_the_lifted_scheme():
     """On the unicycle the compensator's loop under ν = Kζ is the lifted forward scheme's loop."""
     ex, d = _unicycle()
     c = flat_compensator(d, ex.system.x[:2])
-    mine = c.simulate(ex.x0, ex.controller.gain, T=1.0)
+    mine = c.simulate(ex.x0, ex.controller.K, T=1.0)
     lifted = fd.simulate(ex.scheme(), ex.x0, ex.controller, T=1.0)
     assert np.max(np.abs(mine.x - lifted.x)) < 1e-10
     assert np.allclose(c.differences(ex.x0), np.array(ex.linearization.phi.subs(
@@ -74,8 +74,8 @@ def test_closed_loop_on_the_plant_equals_the_lifted_scheme():
 def test_digital_loop_stays_close_to_the_discrete_loop():
     ex, d = _unicycle()
     c = flat_compensator(d, ex.system.x[:2])
-    mine = c.simulate(ex.x0, ex.controller.gain, T=1.0)
-    digital = c.digital_loop(ex.system, ex.x0, ex.controller.gain, T=1.0)
+    mine = c.simulate(ex.x0, ex.controller.K, T=1.0)
+    digital = c.digital_loop(ex.system, ex.x0, ex.controller.K, T=1.0)
     err = fd.global_error(mine, digital)
     assert err[0] == 0 and 0 < err.max() < 0.05
 

@@ -43,7 +43,7 @@ def test_the_c_loop_equals_the_solve_ivp_digital_reference(ex, schemes, h):
 def test_the_base_point_feedback_on_the_plant(ex, schemes):
     """A LinearLaw on the lifted midpoint scheme acts at the base point: the same controller as a
     callable in the solve_ivp reference."""
-    mid, K, h = schemes["midpoint"], ex.controller.gain, 0.05
+    mid, K, h = schemes["midpoint"], ex.controller.K, 0.05
     run = digital_loop(mid, ex.x0, LinearLaw(K), h, 5.0)
     lin = ex.linearization
     law = lambda xi: mid.feedback(xi, K @ lin.phi_numeric(xi), h=h)  # noqa: E731
@@ -77,16 +77,16 @@ def test_gallery_systems_against_the_reference(name):
 
 def test_tracking_on_the_plant(ex, schemes):
     t = sp.Symbol("t", real=True)
-    law = TrackingLaw(ex.controller.gain, [sp.sin(t) / 5, sp.cos(t) / 5], t, ex.linearization)
+    law = TrackingLaw(ex.controller.K, [sp.sin(t) / 5, sp.cos(t) / 5], t, ex.linearization)
     run = digital_loop(schemes["forward"], ex.x0, law, 0.05, 5.0)
     ref = reference_trajectory(ex.extended, law, ex.x0, run, loop="digital")
     assert global_error(run, ref).max() < 1e-9
-    disc = TrackingLaw(ex.controller.gain, [sp.sin(t) / 5, sp.cos(t) / 5], t, ex.linearization, feedforward="discrete")
+    disc = TrackingLaw(ex.controller.K, [sp.sin(t) / 5, sp.cos(t) / 5], t, ex.linearization, feedforward="discrete")
     assert global_error(digital_loop(schemes["forward"], ex.x0, disc, 0.05, 5.0), run).max() > 1e-6
 
 
 def test_python_and_c_agree_and_a_batch_equals_its_rows(ex, schemes):
-    for s, law in ((schemes["forward"], ex.controller), (schemes["midpoint"], LinearLaw(ex.controller.gain))):
+    for s, law in ((schemes["forward"], ex.controller), (schemes["midpoint"], LinearLaw(ex.controller.K))):
         c = digital_loop(s, ex.x0, law, 0.05, 3.0)
         p = digital_loop(s, ex.x0, law, 0.05, 3.0, method="python")
         assert p.method == "digital, python" and np.abs(c.x - p.x).max() < 1e-12
@@ -214,7 +214,7 @@ def test_every_scheme_predicts_the_digital_plant_to_first_order(ex, schemes):
 @pytest.mark.parametrize("name", ["forward", "midpoint"])
 @pytest.mark.parametrize("h", [0.01, 0.2])
 def test_the_designs_do_what_they_say(ex, schemes, name, h):
-    s, Kc, lin = schemes[name], ex.controller.gain, ex.linearization
+    s, Kc, lin = schemes[name], ex.controller.K, ex.linearization
     lam = np.linalg.eigvals(np.array(lin.A, float) + np.array(lin.B, float) @ Kc)
     M = closed_loop_matrix(s, discrete_gain(s, "poles", h, gain=Kc), h)
     np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(M)), np.sort_complex(np.exp(lam * h)), rtol=1e-7)
@@ -264,7 +264,7 @@ def _chain_system():
 def test_design_bad_input(ex, schemes):
     s = schemes["forward"]
     with pytest.raises(InvalidInputError, match="FL scheme"):
-        discrete_gain(schemes["euler"], "poles", 0.1, gain=ex.controller.gain)
+        discrete_gain(schemes["euler"], "poles", 0.1, gain=ex.controller.K)
     with pytest.raises(InvalidInputError, match="FL scheme"):
         design_law(schemes["euler"], "deadbeat", 0.1)
     with pytest.raises(InvalidInputError):

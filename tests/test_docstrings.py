@@ -45,7 +45,7 @@ SURFACE = ("fldisc", "fldisc.simulation", "fldisc.examples", "fldisc.schemes")
 CHECKED_MODULES = (
     "fldisc.systems", "fldisc.geometry", "fldisc.grizzle", "fldisc.linearization", "fldisc.maps", "fldisc.verdict",
     "fldisc._params", "fldisc.schemes.base", "fldisc.schemes.discrete", "fldisc.schemes.fl", "fldisc.numeric",
-    "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws", "fldisc.simulation.gains", "fldisc.simulation.tracking",
+    "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws", "fldisc.simulation.tracking",
     "fldisc.simulation.loops", "fldisc.simulation.references", "fldisc.simulation.stability",
     "fldisc.simulation.trajectory", "fldisc.simulation.kernel", "fldisc.examples",
     "fldisc.examples._base", "fldisc.examples.paper", "fldisc.examples.vehicles",

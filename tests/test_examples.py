@@ -79,7 +79,9 @@ def test_controller(paper):
     """v = (−10(z1 + z2 + z3), −10(z4 + z5)), z = Φ(ξ), μ = Γ⁻¹(v − ((1 + x3)w², 0))."""
     law = paper.controller
     assert isinstance(law, fd.FeedbackLaw)
-    assert law.K == sp.Matrix([[-10, -10, -10, 0, 0], [0, 0, 0, -10, -10]])
+    assert law.K_expr == sp.Matrix([[-10, -10, -10, 0, 0], [0, 0, 0, -10, -10]])
+    assert law.K.tolist() == [[-10.0, -10.0, -10.0, 0.0, 0.0], [0.0, 0.0, 0.0, -10.0, -10.0]]
+    assert not law.K.flags.writeable
     rng = np.random.default_rng(7)
     for xi in [paper.x0] + [paper.x0 + rng.uniform(-0.3, 0.3, 5) for _ in range(5)]:
         a1, a2, a3, a4, ww = xi
@@ -95,5 +97,5 @@ def test_controller(paper):
 def test_closed_loop_is_stable_in_z(paper):
     """With the law, dz/dt = (A + BK) z; A + BK has its eigenvalues in the open left half-plane."""
     lin, law = paper.linearization, paper.controller
-    Acl = np.array((lin.A + lin.B * law.K).tolist(), dtype=float)
+    Acl = np.array((lin.A + lin.B * law.K_expr).tolist(), dtype=float)
     assert np.all(np.linalg.eigvals(Acl).real < 0)

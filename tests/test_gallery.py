@@ -116,7 +116,7 @@ def test_a_step_past_the_stability_bound_is_named(name):
     its subclass LeftDomainError) that names the time and the step, instead of returning garbage."""
     ex = fd.examples.GALLERY[name]()
     lifted = ex.scheme("lifted forward")
-    hstar = fd.simulation.largest_stable_step(lifted, ex.controller.gain)
+    hstar = fd.simulation.largest_stable_step(lifted, ex.controller.K)
     assert np.isfinite(hstar) and hstar > ex.h
     h_bad = 1.5 * hstar
     with pytest.raises(E.DivergenceError) as info:

@@ -80,7 +80,7 @@ def test_two_step_local_orders(name):
 def test_linear_law_makes_the_augmented_loop_linear():
     s = two_step(UNICYCLE, "AB2", 0.05)
     lin = UNICYCLE.linearization
-    K = UNICYCLE.controller.gain
+    K = UNICYCLE.controller.K
     X0 = s.start(UNICYCLE.x0, UNICYCLE.controller(UNICYCLE.x0))
     traj = fd.simulate(s, X0, s.linear_law(K), T=1.0)
     Z = np.hstack([np.array([lin.phi_numeric(x) for x in traj.x[:, :4]]),
@@ -170,7 +170,7 @@ def test_rotor_example():
     lin = ROTOR.linearization
     assert not ROTOR.system.is_affine and lin.relative_degrees == (3,)
     assert lin.singular_set == (sp.Symbol("Omega", real=True),) and lin.verify()
-    traj = fd.simulate(ROTOR.scheme("lifted midpoint"), ROTOR.x0, fd.LinearLaw(ROTOR.controller.gain),
+    traj = fd.simulate(ROTOR.scheme("lifted midpoint"), ROTOR.x0, fd.LinearLaw(ROTOR.controller.K),
                        T=ROTOR.T, params=ROTOR.params)
     assert abs(traj.x[-1, 0]) < 1e-2
     assert fd.schemes.lifted_two_step(ROTOR.extended, lin, "AB2", 0.01).verify(at=ROTOR.x0,

@@ -25,7 +25,7 @@ def ct():
 
 def _law(ex, kind):
     """The example's law as fd.simulate takes it on the scheme ``kind``."""
-    return fd.LinearLaw(ex.controller.gain) if kind == "lifted midpoint" else ex.controller
+    return fd.LinearLaw(ex.controller.K) if kind == "lifted midpoint" else ex.controller
 
 
 CASES = [("paper Example 1", "euler"), ("paper Example 1", "lifted forward"), ("paper Example 1", "lifted midpoint"),
@@ -70,7 +70,7 @@ def test_a_tracking_law_reads_the_time(ct):
     passes, t_k = kh."""
     ex = fd.examples.unicycle()
     lin, t = ex.linearization, sp.Symbol("t", real=True)
-    law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.sin(t / 2), sp.sin(t) / 2], t, linearization=lin)
+    law = fd.simulation.TrackingLaw(ex.controller.K, [sp.sin(t / 2), sp.sin(t) / 2], t, linearization=lin)
     x0 = fd.simulation.initial_state(lin, law.z_reference(lin, [0.0])[0] + 0.05, ex.x0)
     for kind in ("lifted forward", "euler"):
         scheme = ex.scheme(kind)
@@ -100,7 +100,7 @@ def test_parameters_are_python_controls_params(ct):
     loop = fd.interop.closed_loop(scheme, fd.examples.flexible_joint(k=5.0).controller, params=other)
     resp = ct.input_output_response(loop, traj.t, 0, initial_state=ex.x0)
     assert np.max(np.abs(resp.states.T - traj.x)) < TOL
-    law = fd.LinearLaw(ex.controller.gain, ex.linearization)
+    law = fd.LinearLaw(ex.controller.K, ex.linearization)
     base = fd.interop.closed_loop(scheme, law, params=ex.params)
     again = ct.input_output_response(base, traj.t, 0, initial_state=ex.x0, params={"k": 5.0})
     moved = fd.simulate(scheme, ex.x0, law, T=0.2, params=other)

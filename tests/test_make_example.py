@@ -35,7 +35,7 @@ def test_pendulum_with_a_parameter():
     assert isinstance(ex, fd.examples.Example) and ex.is_linearizable
     assert ex.system is PEND and ex.extended is PEND and ex.compensator is None
     assert dict(ex.params) == {a: 1.0, b: 2.0} and ex.poles == (-1, -2) and ex.angles == (x1,)
-    np.testing.assert_allclose(ex.controller.gain, [[-2.0, -3.0]])
+    np.testing.assert_allclose(ex.controller.K, [[-2.0, -3.0]])
     assert ex.x0.tolist() == [0.3, 0.0] and not ex.x0.flags.writeable
     assert ex.name == "pendulum" and "x1" in ex.description
     traj = fd.simulate(ex.scheme(), ex.x0, ex.controller, T=ex.T, params=ex.params)
@@ -62,14 +62,14 @@ def test_the_explorer_runs_on_a_users_example():
 def test_a_gain_instead_of_poles_and_the_gallery_built_the_same_way():
     ex = fd.examples.unicycle()
     mine = fd.examples.make_example(ex.extended, ex.outputs, ex.x0, h=ex.h, T=ex.T,
-                                    gain=ex.controller.gain, angles=ex.angles)
+                                    gain=ex.controller.K, angles=ex.angles)
     assert mine.system is ex.system and mine.compensator is ex.compensator
     assert mine.linearization is ex.linearization and mine.poles == ()
-    np.testing.assert_array_equal(mine.controller.gain, ex.controller.gain)
+    np.testing.assert_array_equal(mine.controller.K, ex.controller.K)
     with_comp = fd.examples.make_example(ex.system, ex.outputs, ex.x0, compensator=ex.compensator,
                                          h=ex.h, T=ex.T, poles=ex.poles)
     assert with_comp.extended == ex.extended and with_comp.poles == ex.poles
-    np.testing.assert_allclose(with_comp.controller.gain, ex.controller.gain)
+    np.testing.assert_allclose(with_comp.controller.K, ex.controller.K)
 
 
 def test_symbols_named_like_ours():

@@ -502,17 +502,17 @@ def test_tracking_error_is_exactly_linear_on_the_lifted_scheme():
     ex = fd.examples.unicycle()
     lin = ex.linearization
     t = sp.Symbol("t", real=True)
-    law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.sin(t / 2), sp.sin(t) / 2], t, lin)
+    law = fd.simulation.TrackingLaw(ex.controller.K, [sp.sin(t / 2), sp.sin(t) / 2], t, lin)
     x0 = initial_state(lin, law.z_reference(lin, [0.0])[0] + 0.05, ex.x0)
     scheme = ex.scheme("lifted forward", 0.05)
     traj = simulate(scheme, x0, law, 0.05, 5.0)
     Ah, Bh = scheme.linear_matrices(0.05)
-    K = np.asarray(ex.controller.gain)
+    K = np.asarray(ex.controller.K)
     R, W = law.z_reference(lin, traj.t), law.feedforward_values(lin, traj.t)
     E = traj.z(lin) - R
     forcing = R[:-1] @ Ah.T + W[:-1] @ Bh.T - R[1:]
     np.testing.assert_allclose(E[1:], E[:-1] @ (Ah + Bh @ K).T + forcing, rtol=0, atol=1e-11)
-    discrete = fd.simulation.TrackingLaw(ex.controller.gain, law.reference, t, lin, feedforward="discrete")
+    discrete = fd.simulation.TrackingLaw(ex.controller.K, law.reference, t, lin, feedforward="discrete")
     traj2 = simulate(scheme, x0, discrete, 0.05, 5.0)
     E2 = traj2.z(lin) - R
     assert np.abs(E2[-1]).max() < np.abs(E[-1]).max()   # the discrete feedforward cancels the forcing in Im B_h

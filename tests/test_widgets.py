@@ -154,7 +154,7 @@ def test_the_explorer_runs_exactly_simulate():
     assert base.ok and moved.ok and faster.ok
     np.testing.assert_array_equal(moved.traj.x[0], [-0.3, 0.4, 0.2, -0.1, 0.5])
     assert not np.allclose(base.traj.u, faster.traj.u)
-    np.testing.assert_array_equal(E.gain(dict(k1=10, k2=10)), fd.examples.paper_example().controller.gain)
+    np.testing.assert_array_equal(E.gain(dict(k1=10, k2=10)), fd.examples.paper_example().controller.K)
     direct = fd.simulate(E.schemes["lifted forward"], base.traj.x[0],
                          fd.LinearLaw(gain_matrix(E.example, (10, 10)), E.example.linearization), 0.01, 10.0)
     np.testing.assert_allclose(base.traj.x, direct.x, atol=1e-14)
@@ -162,7 +162,7 @@ def test_the_explorer_runs_exactly_simulate():
     F = get("flexible joint")
     view = F.compute(h=0.02, scheme="lifted midpoint")
     ex = F.example
-    direct = fd.simulate(F.schemes["lifted midpoint"], ex.x0, fd.LinearLaw(ex.controller.gain, ex.linearization,
+    direct = fd.simulate(F.schemes["lifted midpoint"], ex.x0, fd.LinearLaw(ex.controller.K, ex.linearization,
                                                                          ex.params), 0.02, ex.T)
     np.testing.assert_allclose(view.traj.x, direct.x, atol=1e-12)
     # and the error is measured against the continuous loop under the same law

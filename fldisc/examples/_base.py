@@ -315,7 +315,7 @@ def make_example(system, outputs, x0, *, compensator=None, params=None, h: float
     ...                               params=[b], name="pendulum")
     >>> ex = fd.examples.make_example(pend, [x1], [0.3, 0.0], params={"b": 2.0},
     ...                               h=0.05, T=5.0, poles=[-1, -2])
-    >>> ex.controller.gain.tolist(), dict(ex.params)
+    >>> ex.controller.K.tolist(), dict(ex.params)
     ([[-2.0, -3.0]], {b: 2.0})
     >>> fd.examples.make_example(pend, [x1], [0.3, 0.0], poles=[-1, -2])
     Traceback (most recent call last):

@@ -564,7 +564,7 @@ class FlatCompensator(Frozen):
         >>> from fldisc.flatness import flat_compensator
         >>> ex = fd.examples.unicycle()
         >>> c = flat_compensator(fd.euler_discretization(ex.system, ex.h), ex.system.x[:2])
-        >>> traj = c.simulate(ex.x0, ex.controller.gain, T=1.0)
+        >>> traj = c.simulate(ex.x0, ex.controller.K, T=1.0)
         >>> traj.x.shape, traj.u.shape
         ((21, 4), (20, 2))
         """
@@ -605,7 +605,7 @@ class FlatCompensator(Frozen):
         >>> from fldisc.flatness import flat_compensator
         >>> ex = fd.examples.unicycle()
         >>> c = flat_compensator(fd.euler_discretization(ex.system, ex.h), ex.system.x[:2])
-        >>> c.digital_loop(ex.system, ex.x0, ex.controller.gain, T=0.5).x.shape
+        >>> c.digital_loop(ex.system, ex.x0, ex.controller.K, T=0.5).x.shape
         (11, 4)
         """
         h = self._constants(params)[0]

@@ -12,10 +12,10 @@ The numeric side of a :class:`Linearization` (Φ, its inverse by Newton's method
 check) takes the system's parameter values as ``params={symbol or name: value}``.
 """
 
-from .law import FeedbackLaw
+from .law import FeedbackLaw, gain_array
 from .outputs import linearize_by_outputs, relative_degree
 from .static import brunovsky, require_system, static_fl_test
 from .transform import Linearization
 
-__all__ = ["FeedbackLaw", "Linearization", "brunovsky", "linearize_by_outputs", "relative_degree",
+__all__ = ["FeedbackLaw", "Linearization", "brunovsky", "gain_array", "linearize_by_outputs", "relative_degree",
            "require_system", "static_fl_test"]

@@ -395,11 +395,11 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         >>> import numpy as np, fldisc as fd
         >>> ex = fd.examples.paper_example()
         >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
-        >>> law = ab2.linear_law(ex.controller.gain)
+        >>> law = ab2.linear_law(ex.controller.K)
         >>> law(ab2.start(ex.x0, ex.controller(ex.x0))).shape
         (2,)
         """
-        from ..simulation.gains import gain_array
+        from ..linearization import gain_array
 
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
         pv = self.system.param_values(params, self.name)

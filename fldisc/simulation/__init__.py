@@ -19,7 +19,7 @@
 from .accuracy import (ConvergenceStudy, controller_for_reference, convergence_study, global_error,
                        local_error, observed_order)
 from .cost import WorkPrecision, work_precision
-from .gains import gain_array
+from ..linearization import gain_array
 from .laws import LinearLaw
 from .tracking import TrackingLaw
 from .loops import DIVERGENCE_FACTOR, METHODS, initial_state, methods_for, simulate

@@ -212,7 +212,7 @@ def controller_for_reference(dsys, controller):
     >>> import fldisc as fd
     >>> from fldisc.simulation import controller_for_reference
     >>> ex = fd.examples.paper_example()
-    >>> law = controller_for_reference(ex.scheme(), fd.LinearLaw(ex.controller.gain))
+    >>> law = controller_for_reference(ex.scheme(), fd.LinearLaw(ex.controller.K))
     >>> law.linearization is ex.linearization
     True
     """

@@ -258,7 +258,7 @@ def design_law(scheme, design: str, h=None, *, gain=None, Q=None, R=None):
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
-    >>> law = design_law(ex.scheme("lifted midpoint"), "poles", 0.05, gain=ex.controller.gain)
+    >>> law = design_law(ex.scheme("lifted midpoint"), "poles", 0.05, gain=ex.controller.K)
     >>> run = fd.simulate(ex.scheme("lifted midpoint"), ex.x0, law, 0.05, 20.0)
     >>> bool(abs(run.x[-1]).max() < 1e-3)
     True

@@ -354,7 +354,7 @@ class Kernel:
         >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
         >>> X, U = np.full((101, 5), np.nan), np.full((100, 2), np.nan)
         >>> X[0] = ex.x0
-        >>> kernel.closed_loop(ex.x0.copy(), 0, 100, 1, 0.01, ex.controller.gain.ravel(), None, (),
+        >>> kernel.closed_loop(ex.x0.copy(), 0, 100, 1, 0.01, ex.controller.K.ravel(), None, (),
         ...                    [1.0], 1e6, 1e-10, X, U)
         (100, 0)
         >>> honest = fd.simulate(scheme, ex.x0, ex.controller, T=1.0, method="step")
@@ -403,7 +403,7 @@ class Kernel:
         >>> ex = fd.examples.paper_example()
         >>> scheme = ex.scheme("lifted forward")
         >>> kernel = kernel_for(scheme, ex.linearization)   # a Kernel, remembered on the scheme
-        >>> K = ex.controller.gain
+        >>> K = ex.controller.K
         >>> Ah, Bh = scheme.linear_matrices()
         >>> parts = (Ah + Bh @ K, Ah, Bh, np.eye(5), np.zeros((5, 2)), False)   # θ = 0: y_k = ξ_k
         >>> X, U = np.full((101, 5), np.nan), np.full((100, 2), np.nan)
@@ -462,7 +462,7 @@ class Kernel:
         >>> XC = np.array([ex.x0, 0.5 * ex.x0])
         >>> X, U = np.full((2, 101, 5), np.nan), np.full((2, 100, 2), np.nan)
         >>> X[:, 0] = XC
-        >>> status, kend = kernel.batch("compiled", XC, 100, 1, 0.01, ex.controller.gain.ravel(), None,
+        >>> status, kend = kernel.batch("compiled", XC, 100, 1, 0.01, ex.controller.K.ravel(), None,
         ...                             (), np.ones((2, 1)), np.full(2, 1e6), 1e-10, X, U)
         >>> status.tolist(), kend.tolist()
         ([0, 0], [100, 100])

@@ -25,11 +25,10 @@ import sympy as sp
 
 from .._frozen import Frozen
 from ..errors import InvalidInputError, ParameterError
-from ..linearization import FeedbackLaw, Linearization
+from ..linearization import FeedbackLaw, Linearization, gain_array
 from ..schemes import DiscreteSystem, FLScheme
 
 
-from .gains import gain_array
 from .tracking import TrackingLaw
 
 
@@ -52,7 +51,8 @@ class LinearLaw(Frozen):
     Attributes
     ----------
     K : numpy.ndarray
-        The gain, read-only floats.
+        The gain, read-only floats (as :attr:`FeedbackLaw.K <fldisc.FeedbackLaw>`: in fldisc a
+        law's ``K`` is always its numeric gain).
     linearization : Linearization or None
     params : mapping or None
         As given.
@@ -71,7 +71,7 @@ class LinearLaw(Frozen):
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
-    >>> law = fd.LinearLaw(ex.controller.gain, ex.linearization)
+    >>> law = fd.LinearLaw(ex.controller.K, ex.linearization)
     >>> bool((law(ex.x0) == ex.controller(ex.x0)).all())
     True
 
@@ -80,7 +80,7 @@ class LinearLaw(Frozen):
 
     >>> import numpy as np
     >>> mid = ex.scheme("lifted midpoint")
-    >>> z = fd.simulate(mid, ex.x0, fd.LinearLaw(ex.controller.gain), T=0.05).z(ex.linearization)
+    >>> z = fd.simulate(mid, ex.x0, fd.LinearLaw(ex.controller.K), T=0.05).z(ex.linearization)
     >>> Ah, Bh = mid.linear_matrices()
     >>> bool(np.allclose(z[1:], z[:-1] @ (Ah + Bh @ law.K).T, rtol=0, atol=1e-12))
     True
@@ -112,16 +112,16 @@ class LinearLaw(Frozen):
         Raises
         ------
         AttributeError
-            When ``law`` is not a FeedbackLaw (it has no ``gain``).
+            When ``law`` has no ``K``, ``linearization`` and ``params`` (not a law).
 
         Examples
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> fd.LinearLaw.of(ex.controller) == fd.LinearLaw(ex.controller.gain, ex.linearization)
+        >>> fd.LinearLaw.of(ex.controller) == fd.LinearLaw(ex.controller.K, ex.linearization)
         True
         """
-        return cls(law.gain, law.linearization, law.params or None)
+        return cls(law.K, law.linearization, law.params or None)
 
     def bind(self, linearization: Linearization) -> "LinearLaw":
         """The same gain with a linearization attached.
@@ -144,7 +144,7 @@ class LinearLaw(Frozen):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> law = fd.LinearLaw(ex.controller.gain)
+        >>> law = fd.LinearLaw(ex.controller.K)
         >>> law.linearization is None, law.bind(ex.linearization).linearization is ex.linearization
         (True, True)
         """
@@ -169,7 +169,7 @@ class LinearLaw(Frozen):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> law = fd.LinearLaw(ex.controller.gain, ex.linearization).continuous()
+        >>> law = fd.LinearLaw(ex.controller.K, ex.linearization).continuous()
         >>> law.expr == ex.controller.expr
         True
         """
@@ -205,7 +205,7 @@ class LinearLaw(Frozen):
         --------
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
-        >>> fd.LinearLaw(ex.controller.gain, ex.linearization)(ex.x0).round(3).tolist()
+        >>> fd.LinearLaw(ex.controller.K, ex.linearization)(ex.x0).round(3).tolist()
         [-7.236, -1.818]
         """
         if self.linearization is None:
@@ -312,7 +312,7 @@ def resolve(dsys: DiscreteSystem, controller, owner: str = "simulate") -> Law:
     >>> import fldisc as fd
     >>> from fldisc.simulation.laws import resolve
     >>> ex = fd.examples.paper_example()
-    >>> law = fd.LinearLaw(ex.controller.gain)
+    >>> law = fd.LinearLaw(ex.controller.K)
     >>> resolve(ex.scheme("lifted midpoint"), law).through_scheme
     True
     >>> resolve(ex.scheme("euler"), law)
@@ -348,7 +348,7 @@ def resolve(dsys: DiscreteSystem, controller, owner: str = "simulate") -> Law:
         if lin.system != system:
             raise InvalidInputError(f"{owner}: the feedback law is for {lin.system.name}, the scheme "
                                     f"discretizes {system.name}")
-        return Law("gain", lin, controller.gain, pv=controller.pv if system.params else None)
+        return Law("gain", lin, controller.K, pv=controller.pv if system.params else None)
     if callable(controller):
         lin = getattr(controller, "linearization", None)
         return Law("callable", lin if isinstance(lin, Linearization) else None, fn=controller)
@@ -437,7 +437,7 @@ def uses_scheme_feedback(dsys, law: Law) -> bool:
     >>> import fldisc as fd
     >>> from fldisc.simulation.laws import resolve, uses_scheme_feedback
     >>> ex = fd.examples.paper_example()
-    >>> law = fd.LinearLaw(ex.controller.gain)
+    >>> law = fd.LinearLaw(ex.controller.K)
     >>> [uses_scheme_feedback(s, resolve(s, law)) for s in (ex.scheme(), ex.scheme("lifted midpoint"))]
     [False, True]
     """

@@ -444,7 +444,7 @@ def methods_for(dsys: DiscreteSystem, controller) -> tuple[str, ...]:
     >>> ex = fd.examples.paper_example()
     >>> methods_for(ex.scheme("lifted forward"), ex.controller)
     ('compiled', 'linear', 'step')
-    >>> methods_for(ex.scheme("lifted midpoint"), fd.LinearLaw(ex.controller.gain))
+    >>> methods_for(ex.scheme("lifted midpoint"), fd.LinearLaw(ex.controller.K))
     ('linear', 'step')
     >>> methods_for(ex.scheme("lifted midpoint"), ex.controller)
     ('step',)

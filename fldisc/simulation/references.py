@@ -70,7 +70,7 @@ class RefLaw:
     >>> import fldisc as fd
     >>> from fldisc.simulation.references import ref_law
     >>> ex = fd.examples.paper_example()
-    >>> law = ref_law(ex.extended, fd.LinearLaw(ex.controller.gain, ex.linearization))
+    >>> law = ref_law(ex.extended, fd.LinearLaw(ex.controller.K, ex.linearization))
     >>> law(ex.x0, ()).round(3).tolist()
     [-7.236, -1.818]
     """
@@ -101,7 +101,7 @@ class RefLaw:
         >>> import numpy as np, fldisc as fd
         >>> from fldisc.simulation.references import RefLaw
         >>> ex = fd.examples.paper_example()
-        >>> RefLaw(ex.linearization, ex.controller.gain)(ex.x0, ()).round(3).tolist()
+        >>> RefLaw(ex.linearization, ex.controller.K)(ex.x0, ()).round(3).tolist()
         [-7.236, -1.818]
         >>> RefLaw(None, fn=lambda xi: np.ones(2))(ex.x0, ()).tolist()
         [1.0, 1.0]
@@ -144,7 +144,7 @@ def ref_law(system, controller) -> RefLaw:
     >>> ex = fd.examples.paper_example()
     >>> ref_law(ex.extended, ex.controller).kv[:3]
     [-10.0, -10.0, -10.0]
-    >>> ref_law(ex.extended, fd.LinearLaw(ex.controller.gain))
+    >>> ref_law(ex.extended, fd.LinearLaw(ex.controller.K))
     Traceback (most recent call last):
     ...
     fldisc.errors.InvalidInputError: reference_trajectory: a LinearLaw needs its linearization ...
@@ -163,7 +163,7 @@ def ref_law(system, controller) -> RefLaw:
         lin, K = controller.linearization, controller.K
         pv = None if controller.params is None else lin.system.param_values(controller.params)
     elif isinstance(controller, FeedbackLaw):
-        lin, K, pv = controller.linearization, controller.gain, controller.pv if system.params else None
+        lin, K, pv = controller.linearization, controller.K, controller.pv if system.params else None
     elif callable(controller):
         lin = getattr(controller, "linearization", None)
         return RefLaw(lin if isinstance(lin, Linearization) else None, fn=controller)

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..schemes import FLScheme, step_value
-from .gains import gain_array
+from ..linearization import gain_array
 
 
 def _gain_for(scheme, K):
@@ -47,7 +47,7 @@ def closed_loop_matrix(scheme: FLScheme, K, h: float) -> np.ndarray:
     >>> import fldisc as fd
     >>> from fldisc.simulation import closed_loop_matrix
     >>> ex = fd.examples.paper_example()
-    >>> closed_loop_matrix(ex.scheme(), ex.controller.gain, 0.01)[3:, 3:].round(4).tolist()
+    >>> closed_loop_matrix(ex.scheme(), ex.controller.K, 0.01)[3:, 3:].round(4).tolist()
     [[1.0, 0.01], [-0.1, 0.9]]
     """
     if not isinstance(scheme, FLScheme):
@@ -81,7 +81,7 @@ def closed_loop_eigenvalues(scheme: FLScheme, K, hs) -> np.ndarray:
     >>> import numpy as np, fldisc as fd
     >>> from fldisc.simulation import closed_loop_eigenvalues
     >>> ex = fd.examples.paper_example()
-    >>> ev = closed_loop_eigenvalues(ex.scheme(), ex.controller.gain, [0.01, 0.1])
+    >>> ev = closed_loop_eigenvalues(ex.scheme(), ex.controller.K, [0.01, 0.1])
     >>> ev.shape, np.abs(ev[:, 0]).round(3).tolist()
     ((2, 5), [0.995, 0.955])
     """
@@ -116,7 +116,7 @@ def spectral_radius(scheme: FLScheme, K, h: float) -> float:
     >>> import fldisc as fd
     >>> from fldisc.simulation import spectral_radius
     >>> ex = fd.examples.paper_example()
-    >>> round(spectral_radius(ex.scheme(), ex.controller.gain, 0.01), 4)
+    >>> round(spectral_radius(ex.scheme(), ex.controller.K, 0.01), 4)
     0.9951
     """
     return float(np.max(np.abs(np.linalg.eigvals(closed_loop_matrix(scheme, K, h)))))
@@ -152,9 +152,9 @@ def largest_stable_step(scheme: FLScheme, K, h_max: float = 10.0, samples: int =
     >>> import fldisc as fd
     >>> from fldisc.simulation import largest_stable_step
     >>> ex = fd.examples.paper_example()
-    >>> round(largest_stable_step(ex.scheme(), ex.controller.gain), 6)
+    >>> round(largest_stable_step(ex.scheme(), ex.controller.K), 6)
     0.221886
-    >>> largest_stable_step(ex.scheme(), ex.controller.gain, h_max=0.1, samples=20)
+    >>> largest_stable_step(ex.scheme(), ex.controller.K, h_max=0.1, samples=20)
     inf
     """
     grid = np.geomspace(1e-6, h_max, samples)
@@ -199,9 +199,9 @@ def stability_message(scheme: FLScheme, K, h: float) -> str | None:
     >>> import fldisc as fd
     >>> from fldisc.simulation.stability import stability_message
     >>> ex = fd.examples.paper_example()
-    >>> stability_message(ex.scheme(), ex.controller.gain, 0.01) is None
+    >>> stability_message(ex.scheme(), ex.controller.K, 0.01) is None
     True
-    >>> print(stability_message(ex.scheme(), ex.controller.gain, 1e6))
+    >>> print(stability_message(ex.scheme(), ex.controller.K, 1e6))
     h = 1e+06 exceeds the largest stable step h* = 0.2219 of the closed loop in z with this gain (spectral radius of A_h + B_hK = ... ≥ 1): the loop diverges however accurate each step is
     """
     gain = _gain_for(scheme, K)
@@ -238,7 +238,7 @@ def theta_closed_loop(scheme: FLScheme, K, h: float) -> np.ndarray:
     >>> from fldisc.simulation import closed_loop_matrix
     >>> from fldisc.simulation.stability import theta_closed_loop
     >>> ex = fd.examples.paper_example()
-    >>> K = ex.controller.gain
+    >>> K = ex.controller.K
     >>> all(np.allclose(theta_closed_loop(ex.scheme(k), K, 0.3), closed_loop_matrix(ex.scheme(k), K, 0.3))
     ...     for k in ("lifted forward", "lifted midpoint"))
     True

@@ -11,7 +11,7 @@ from ..errors import DimensionError, InvalidInputError
 from ..linearization import Linearization
 from ..schemes import FLScheme
 
-from .gains import gain_array
+from ..linearization import gain_array
 
 
 class TrackingLaw(Frozen):
@@ -64,7 +64,7 @@ class TrackingLaw(Frozen):
     >>> import sympy as sp, fldisc as fd
     >>> ex = fd.examples.unicycle()
     >>> t = sp.Symbol("t", real=True)
-    >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.sin(t), sp.sin(2 * t) / 2], t)
+    >>> law = fd.simulation.TrackingLaw(ex.controller.K, [sp.sin(t), sp.sin(2 * t) / 2], t)
     >>> law.z_reference(ex.linearization, [0.0]).round(3).tolist()
     [[0.0, 1.0, 0.0, 1.0]]
     """
@@ -129,7 +129,7 @@ class TrackingLaw(Frozen):
         >>> import sympy as sp, fldisc as fd
         >>> ex = fd.examples.unicycle()
         >>> t = sp.Symbol("t", real=True)
-        >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.cos(t), sp.sin(t)], t)
+        >>> law = fd.simulation.TrackingLaw(ex.controller.K, [sp.cos(t), sp.sin(t)], t)
         >>> law.z_reference(ex.linearization, [0.0, 3.14159]).round(3).tolist()
         [[1.0, -0.0, 0.0, 1.0], [-1.0, -0.0, 0.0, -1.0]]
         """
@@ -162,7 +162,7 @@ class TrackingLaw(Frozen):
         >>> import sympy as sp, fldisc as fd
         >>> ex = fd.examples.unicycle()
         >>> t = sp.Symbol("t", real=True)
-        >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.cos(t), sp.sin(t)], t)
+        >>> law = fd.simulation.TrackingLaw(ex.controller.K, [sp.cos(t), sp.sin(t)], t)
         >>> law.feedforward_values(ex.linearization, [0.0]).round(3).tolist()
         [[-1.0, -0.0]]
         """
@@ -200,7 +200,7 @@ class TrackingLaw(Frozen):
         >>> import sympy as sp, fldisc as fd
         >>> ex = fd.examples.unicycle()
         >>> t = sp.Symbol("t", real=True)
-        >>> law = fd.simulation.TrackingLaw(ex.controller.gain, [sp.sin(t), sp.sin(2 * t) / 2], t)
+        >>> law = fd.simulation.TrackingLaw(ex.controller.K, [sp.sin(t), sp.sin(2 * t) / 2], t)
         >>> law.offsets(ex.linearization, [0.0]).round(3).tolist()   # −K r(0), r(0) = (0, 1, 0, 1)
         [[2.5, 2.5]]
         """

@@ -210,7 +210,7 @@ class Trajectory:
         >>> scheme = ex.scheme()
         >>> z = fd.simulate(scheme, ex.x0, ex.controller, T=0.1).z(ex.linearization)
         >>> Ah, Bh = scheme.linear_matrices()
-        >>> bool(np.allclose(z[1:], z[:-1] @ (Ah + Bh @ ex.controller.gain).T, rtol=0, atol=1e-12))
+        >>> bool(np.allclose(z[1:], z[:-1] @ (Ah + Bh @ ex.controller.K).T, rtol=0, atol=1e-12))
         True
         """
         if not isinstance(lin, Linearization):

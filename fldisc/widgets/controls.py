@@ -206,7 +206,7 @@ def _base_gain(example) -> tuple[np.ndarray, np.ndarray]:
     chain's first coordinate is −1, and the example's value k0_j of that coefficient's magnitude.
     A row that is zero on that coordinate is taken as it is, with k0_j = 1."""
     lin = example.linearization
-    K = np.array(example.controller.gain, dtype=float)
+    K = np.array(example.controller.K, dtype=float)
     base, k0 = K.copy(), np.ones(len(K))
     for j, (start, _) in enumerate(_chains(lin)):
         lead = -K[j, start]
@@ -270,7 +270,7 @@ def forward_bound(example, K) -> float:
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
-    >>> round(forward_bound(ex, ex.controller.gain), 6), forward_bound(ex, -ex.controller.gain)
+    >>> round(forward_bound(ex, ex.controller.K), 6), forward_bound(ex, -ex.controller.K)
     (0.221886, 0.0)
     """
     lin = example.linearization
@@ -312,7 +312,7 @@ def controls_for(example, T: float | None = None) -> dict[str, Control]:
     ext = example.extended
     out: dict[str, Control] = {}
     # h: from a tenth of the example's step to beyond the lifted forward loop's bound h*
-    K = np.array(example.controller.gain, dtype=float)
+    K = np.array(example.controller.K, dtype=float)
     hstar = forward_bound(example, K)
     top = max(2.0 * hstar if math.isfinite(hstar) and hstar > 0 else 0.0, 10.0 * example.h)
     lo = math.floor(math.log10(example.h) + 1e-9) - 1

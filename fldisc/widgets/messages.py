@@ -203,7 +203,7 @@ def failure_message(example, scheme: str, failure, h: float, steps: int, bound, 
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
-    >>> law = fd.LinearLaw(ex.controller.gain, ex.linearization)
+    >>> law = fd.LinearLaw(ex.controller.K, ex.linearization)
     >>> traj = fd.simulate(ex.scheme("lifted forward"), ex.x0, law, 0.25, 10.0, on_failure="return",
     ...                    bound_factor=1e3)
     >>> print(failure_message(ex, "lifted forward", traj.failure, 0.25, 40, 0.2219, law.K, ["k1", "k2"]))
