@@ -88,6 +88,11 @@ class ControlAffineSystem(Frozen):
     The object is immutable. Symbol assumptions matter: a state declared ``positive=True`` (a
     tank level) is sampled at positive values in every rank test.
 
+    Equality is structural: two systems (of this class or a subclass: ExtendedSystem,
+    InputExtension) are equal when their states, inputs, parameters, f and g are, whatever their
+    ``name`` (a label for messages and figures, excluded deliberately, so that the work cached
+    for a system serves every system with the same equations); equal ones hash alike.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -464,6 +469,12 @@ class DynamicCompensator(Frozen):
     DimensionError
         When p = 0 or a matrix has the wrong shape.
 
+    Notes
+    -----
+    Equality is structural: two compensators are equal when their w, μ, γ, δ, α and β are,
+    whatever their ``name`` (a label for messages and figures, excluded deliberately, so that
+    equal equations are one compensator); equal ones hash alike.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -499,6 +510,15 @@ class DynamicCompensator(Frozen):
     def q(self) -> int:
         """Number of compensator states."""
         return len(self.w)
+
+    def _equations(self) -> tuple:
+        return (self.w, self.mu, self.gamma, self.delta, self.alpha, self.beta)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, DynamicCompensator) and self._equations() == other._equations()
+
+    def __hash__(self) -> int:
+        return hash(self._equations())
 
     def __repr__(self) -> str:
         return f"DynamicCompensator({self.name!r}, q={self.q}, inputs={len(self.mu)})"

@@ -54,6 +54,13 @@ class NonlinearSystem(Frozen):
     NotEvaluableError
         When F holds a function with no numeric value (an undefined ``sympy.Function``).
 
+    Notes
+    -----
+    Equality is structural: two systems are equal when their states, inputs, parameters and F
+    are, whatever their ``name`` (a label for messages and figures, excluded deliberately, so
+    that the work cached for a system serves every system with the same equations); equal ones
+    hash alike.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -133,6 +140,15 @@ class NonlinearSystem(Frozen):
         (1.0, 2.0, 0.5, 9.81)
         """
         return param_values(self.params, params, owner or self.name)
+
+    def _equations(self) -> tuple:
+        return (self.x, self.u, self.params, self.F)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, NonlinearSystem) and self._equations() == other._equations()
+
+    def __hash__(self) -> int:
+        return hash(self._equations())
 
     def __repr__(self) -> str:
         return f"NonlinearSystem({self.name!r}, n={self.n}, m={self.m})"

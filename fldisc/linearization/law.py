@@ -110,6 +110,12 @@ class FeedbackLaw(Frozen):
     ParameterError
         When ``params`` is missing a value or holds a bad one.
 
+    Notes
+    -----
+    Equality is structural, as for every law of fldisc (see
+    :class:`~fldisc.simulation.LinearLaw`): two laws are equal when their gains ``K`` and
+    parameter values are equal and their linearization is the same object.
+
     Examples
     --------
     >>> import fldisc as fd
@@ -171,6 +177,13 @@ class FeedbackLaw(Frozen):
         x = self.linearization._point(x)
         self.linearization._check_regular(x, self.pv)
         return self._fun(x, self.pv)[:, 0]
+
+    def __eq__(self, other) -> bool:
+        return (isinstance(other, FeedbackLaw) and np.array_equal(self.K, other.K)
+                and self.linearization is other.linearization and self.pv == other.pv)
+
+    def __hash__(self) -> int:
+        return hash((self.K.tobytes(), self.K.shape, id(self.linearization), self.pv))
 
     def __repr__(self) -> str:
         return f"FeedbackLaw(v = K z, K = {self.K.tolist()})"

@@ -69,6 +69,11 @@ class Linearization(Frozen):
     singular_parameters : tuple of sympy expressions
         The factors in the parameters alone.
 
+    Notes
+    -----
+    Equality is identity: a linearization holds work derived from its inputs (compiled
+    callables, caches), and two built separately are different objects even from equal inputs.
+
     Examples
     --------
     >>> import fldisc as fd

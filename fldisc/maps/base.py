@@ -52,6 +52,12 @@ class DiscretizationMap(Frozen):
     DimensionError
         When x and v have different lengths or R¹, R² are not columns of length n.
 
+    Notes
+    -----
+    Equality is identity: a discretization map (and every subclass: AffineMap, LiftedMap) is a
+    construction that schemes record and reuse, and two built separately are different objects
+    even from equal inputs.
+
     Examples
     --------
     A map of one's own, a discretization map that is not symmetric:

@@ -171,6 +171,12 @@ class DiscreteSystem(Frozen):
     DimensionError
         When the residual does not have one row per unknown.
 
+    Notes
+    -----
+    Equality is identity: a discrete system (every scheme of fldisc is one) holds work derived
+    from its inputs (compiled callables, caches), and two built separately are different objects
+    even from equal inputs.
+
     Examples
     --------
     An explicit scheme written by hand:

@@ -67,6 +67,12 @@ class LinearLaw(Frozen):
         When the linearization's system has parameters and ``params`` is given but bad, or it
         has none and ``params`` is not empty.
 
+    Notes
+    -----
+    Equality is structural, as for every law of fldisc (see :class:`~fldisc.FeedbackLaw`): two
+    laws are equal when their gains ``K`` and parameters are equal and their linearization is
+    the same object (or both have none).
+
     Examples
     --------
     >>> import fldisc as fd
