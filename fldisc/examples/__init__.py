@@ -40,6 +40,11 @@ def gallery(linearizable_only: bool = False) -> dict:
         {name: Example}, in the order of ``GALLERY``; each built with its default arguments
         (and remembered by its function).
 
+    See Also
+    --------
+    fldisc.examples.make_example : An Example of one's own system.
+    fldisc.widgets.explorer : The live explorer of an example.
+
     Examples
     --------
     >>> import fldisc as fd

@@ -304,6 +304,12 @@ def make_example(system, outputs, x0, *, compensator=None, params=None, h: float
     SingularPointError
         When x0 lies on the singular set.
 
+    See Also
+    --------
+    fldisc.examples.gallery : The gallery of example systems.
+    fldisc.widgets.explorer : The live explorer of an example.
+    fldisc.widgets.static_explorer : The kernel-free explorer of an example.
+
     Examples
     --------
     A pendulum with a gain b on its torque, kept as a parameter:

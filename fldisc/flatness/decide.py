@@ -267,6 +267,12 @@ def forward_flatness_test(dsys, at=None, method: str = "pointwise", progress=Non
     TimeLimitError
         The time limit ran out.
 
+    See Also
+    --------
+    fldisc.grizzle_test : Feedback linearizability of a discrete-time system (Grizzle).
+    fldisc.static_fl_test : Static feedback linearizability of a continuous-time system.
+    fldisc.Verdict : The answer, with its Step records and Witness.
+
     Examples
     --------
     The Euler scheme of the paper's Example 1 (on the extended system) is not static feedback

@@ -97,6 +97,13 @@ def grizzle_test(dsys, at=None, u0=None, params=None, progress=None, method: str
     TimeLimitError
         When ``timeout`` runs out.
 
+    See Also
+    --------
+    fldisc.static_fl_test : Static feedback linearizability of a continuous-time system.
+    fldisc.forward_flatness_test : Forward flatness of a discrete-time system.
+    fldisc.fl_discretization : The feedback-linearizable scheme of the main theorem.
+    fldisc.Verdict : The answer, with its Step records and Witness.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd

@@ -110,6 +110,12 @@ class FeedbackLaw(Frozen):
     ParameterError
         When ``params`` is missing a value or holds a bad one.
 
+    See Also
+    --------
+    fldisc.LinearLaw : The linear law v = Kz applied through a scheme's feedback.
+    fldisc.Linearization : The linearizing coordinates and feedback of a system.
+    fldisc.simulate : The closed loop of a scheme.
+
     Notes
     -----
     Equality is structural, as for every law of fldisc (see

@@ -69,6 +69,12 @@ class Linearization(Frozen):
     singular_parameters : tuple of sympy expressions
         The factors in the parameters alone.
 
+    See Also
+    --------
+    fldisc.linearize_by_outputs : The linearization Φ, α, β from linearizing outputs.
+    fldisc.FeedbackLaw : The linearizing feedback with a linear law v = Kz.
+    fldisc.lift_map : The lift of a discretization map through Φ.
+
     Notes
     -----
     Equality is identity: a linearization holds work derived from its inputs (compiled

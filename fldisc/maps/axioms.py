@@ -39,6 +39,13 @@ def discretization_map_test(R: DiscretizationMap, n: int) -> Verdict:
     InvalidInputError
         When R is not a DiscretizationMap or n is not an integer ≥ 1.
 
+    See Also
+    --------
+    fldisc.is_symmetric : Whether a discretization map is symmetric.
+    fldisc.lift_map : The lift of a discretization map through Φ.
+    fldisc.AffineMap : The family of maps R(x, v) = (x + a v, x + b v).
+    fldisc.Verdict : The answer, with its Step records and Witness.
+
     Examples
     --------
     >>> import fldisc as fd
@@ -136,6 +143,11 @@ def is_symmetric(R: DiscretizationMap, n: int | None = None) -> Verdict:
         When R is not a DiscretizationMap or n is not an integer ≥ 1.
     DimensionError
         When R is defined on another dimension than n.
+
+    See Also
+    --------
+    fldisc.discretization_map_test : The axioms of a discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
 
     Examples
     --------

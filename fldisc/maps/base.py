@@ -194,6 +194,14 @@ class AffineMap(DiscretizationMap):
         θ = −a.
     name : str
 
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.discretization_map_test : The axioms of a discretization map.
+
     Examples
     --------
     >>> import fldisc as fd
@@ -256,6 +264,14 @@ def forward_euler_map() -> AffineMap:
     AffineMap
         a = 0, b = 1 (θ = 0).
 
+    See Also
+    --------
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
+    fldisc.discretization_map_test : The axioms of a discretization map.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -274,6 +290,13 @@ def backward_euler_map() -> AffineMap:
     AffineMap
         a = −1, b = 0 (θ = 1).
 
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -291,6 +314,13 @@ def midpoint_map() -> AffineMap:
     -------
     AffineMap
         a = −1/2, b = 1/2 (θ = 1/2).
+
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
 
     Examples
     --------
@@ -320,6 +350,13 @@ def theta_map(theta) -> AffineMap:
     ------
     InvalidInputError
         When θ is not a number or lies outside [0, 1].
+
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
 
     Examples
     --------

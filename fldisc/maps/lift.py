@@ -170,6 +170,12 @@ def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
     InvalidInputError
         When R is not a DiscretizationMap or ``lin`` not a Linearization.
 
+    See Also
+    --------
+    fldisc.discretization_map_test : The axioms of a discretization map.
+    fldisc.fl_discretization : The feedback-linearizable scheme of the main theorem.
+    fldisc.linearize_by_outputs : The linearization Φ, α, β from linearizing outputs.
+
     Examples
     --------
     >>> import fldisc as fd

@@ -55,6 +55,12 @@ def euler_discretization(system: ControlAffineSystem, h) -> DiscreteSystem:
     SymbolClashError
         When the step symbol is also one of the system's symbols.
 
+    See Also
+    --------
+    fldisc.induced_scheme : The scheme a discretization map induces.
+    fldisc.fl_discretization : The feedback-linearizable scheme of the main theorem.
+    fldisc.grizzle_test : Feedback linearizability of a discrete-time system (Grizzle).
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -193,6 +199,12 @@ def induced_scheme(system: ControlAffineSystem, R: DiscretizationMap, h) -> Disc
         When ``system`` or R is of the wrong type.
     StepSizeError, SymbolClashError
         When h is not a valid step, or its symbol is one of the system's.
+
+    See Also
+    --------
+    fldisc.euler_discretization : The explicit Euler scheme of a system.
+    fldisc.fl_discretization : The feedback-linearizable scheme of the main theorem.
+    fldisc.discretization_map_test : The axioms of a discretization map.
 
     Examples
     --------
@@ -342,6 +354,14 @@ def fl_discretization(system: ControlAffineSystem, lin, R: DiscretizationMap, h,
         When h is not a valid step, or its symbol is one of the system's (or v, z).
     TimeLimitError
         When ``timeout`` runs out.
+
+    See Also
+    --------
+    fldisc.lift_map : The lift of a discretization map through Φ.
+    fldisc.euler_discretization : The explicit Euler scheme of a system.
+    fldisc.induced_scheme : The scheme a discretization map induces.
+    fldisc.grizzle_test : Feedback linearizability of a discrete-time system (Grizzle).
+    fldisc.simulate : The closed loop of a scheme.
 
     Examples
     --------

@@ -37,6 +37,11 @@ def global_error(traj: Trajectory, ref: Trajectory, ord=2) -> np.ndarray:
     DimensionError
         When the states have different shapes.
 
+    See Also
+    --------
+    fldisc.simulate : The closed loop of a scheme.
+    fldisc.reference_trajectory : The reference solution of the closed loop.
+
     Examples
     --------
     >>> import numpy as np, fldisc as fd

@@ -527,6 +527,12 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
     DivergenceError, LeftDomainError
         The loop failed (with ``on_failure="raise"``); ``.partial`` holds the trajectory so far.
 
+    See Also
+    --------
+    fldisc.simulate : The closed loop of a scheme.
+    fldisc.reference_trajectory : The reference solution of the closed loop.
+    fldisc.global_error : The error of a trajectory against a reference.
+
     Examples
     --------
     >>> import fldisc as fd

@@ -67,6 +67,11 @@ class LinearLaw(Frozen):
         When the linearization's system has parameters and ``params`` is given but bad, or it
         has none and ``params`` is not empty.
 
+    See Also
+    --------
+    fldisc.FeedbackLaw : The linearizing feedback with a linear law v = Kz.
+    fldisc.simulate : The closed loop of a scheme.
+
     Notes
     -----
     Equality is structural, as for every law of fldisc (see :class:`~fldisc.FeedbackLaw`): two

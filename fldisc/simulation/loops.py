@@ -517,6 +517,13 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
     CompilationWarning
         When the generated C is not available (the message says why): "step" runs instead.
 
+    See Also
+    --------
+    fldisc.reference_trajectory : The reference solution of the closed loop.
+    fldisc.global_error : The error of a trajectory against a reference.
+    fldisc.simulation.digital_loop : The sampled-data loop: the scheme's controller on the plant.
+    fldisc.LinearLaw : The linear law v = Kz applied through a scheme's feedback.
+
     Examples
     --------
     >>> import fldisc as fd

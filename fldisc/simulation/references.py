@@ -414,6 +414,11 @@ def reference_trajectory(sys, controller, x0, t, loop: str = "continuous", *, co
     ParameterError
         Missing or bad parameter values.
 
+    See Also
+    --------
+    fldisc.simulate : The closed loop of a scheme.
+    fldisc.global_error : The error of a trajectory against a reference.
+
     Examples
     --------
     >>> import fldisc as fd

@@ -550,6 +550,12 @@ def explorer(example=None, T: float | None = None) -> Explorer:
         For an example that is not feedback linearizable (cart-pole, ball and beam): the message
         says why, from the example's notes.
 
+    See Also
+    --------
+    fldisc.widgets.static_explorer : The kernel-free explorer of an example.
+    fldisc.examples.make_example : An Example of one's own system.
+    fldisc.examples.gallery : The gallery of example systems.
+
     Examples
     --------
     >>> import fldisc as fd

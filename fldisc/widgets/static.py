@@ -438,6 +438,11 @@ def static_explorer(example=None, hs=None, x0s=None, schemes=SCHEMES, T: float |
         A system that is not feedback linearizable, an unknown scheme, a step that is not a
         positive number, an initial state of the wrong length.
 
+    See Also
+    --------
+    fldisc.widgets.explorer : The live explorer of an example.
+    fldisc.examples.make_example : An Example of one's own system.
+
     Examples
     --------
     >>> import fldisc as fd
