@@ -167,8 +167,8 @@ class Step:
     dim_sum: int | None = None
     dim_intersection: int | None = None
     dim_next: int | None = None
-    section: str = ""
-    point: Any = field(default=None, compare=False)
+    section: str = field(default="", repr=False)
+    point: Any = field(default=None, repr=False, compare=False)
     dim_projectable: int | None = None
     dim_with_inputs: int | None = None
     projectable: bool | None = None

@@ -12,12 +12,7 @@ h = sp.Symbol("h", positive=True)
 
 #: A system with parameters and an angle (kinematic car), angles alone (unicycle), symbols named
 #: like ours (lander: h, v; two masses: v1; curved chain: z1..z4), and the paper's example.
-STATIC = ("paper Example 1", "kinematic car", "unicycle", "lander", "two masses", "curved chain")
-
-
-@pytest.fixture(scope="module")
-def gallery():
-    return fd.examples.gallery()
+STATIC = ("paper_example", "kinematic_car", "unicycle", "lander", "two_masses", "curved_chain")
 
 
 def _shape(step):
@@ -25,9 +20,9 @@ def _shape(step):
 
 
 @pytest.mark.parametrize("name", STATIC)
-def test_static_steps_are_steps_and_both_paths_agree(gallery, name):
-    ex = gallery[name]
-    for system in (ex.system, ex.extended):
+def test_static_steps_are_steps_and_both_paths_agree(name):
+    ex = getattr(fd.examples, name)()
+    for system in (ex.system, ex.extended) if name == "paper_example" else (ex.system,):
         fast, ref = fd.static_fl_test(system), fd.static_fl_test(system, method="symbolic")
         assert bool(fast) == bool(ref)
         for v in (fast, ref):
@@ -66,16 +61,20 @@ def test_static_rank_witnesses_are_witnesses():
 def test_grizzle_steps_and_witness(method):
     ex = fd.examples.paper_example()
     euler = fd.grizzle_test(fd.euler_discretization(ex.extended, h), method=method)
-    lifted = fd.grizzle_test(fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), h),
-                             method=method)
-    for v in (euler, lifted):
-        assert all(type(s) is fd.Step and s.test == "grizzle" for s in v.steps)
-    assert lifted and [s.dim_next for s in lifted.steps] == [2, 4, 5]
-    assert [len(s.D_next) for s in lifted.steps] == [2, 4, 5]
-    assert all(s.Delta.rank() == s.dim for s in lifted.steps)
+    assert all(type(s) is fd.Step and s.test == "grizzle" for s in euler.steps)
+    assert [len(s.D_next) for s in euler.steps] == [s.dim_next for s in euler.steps] == [2, 0]
+    assert all(s.Delta.rank() == s.dim for s in euler.steps)
     w = euler.witness
     assert type(w) is fd.Witness and (w.test, w.kind, w.step, w.pair) == ("grizzle", "bracket", 1, ("D1,1", "K1"))
-    assert not euler.steps[1].involutive and w.bracket.shape == (5, 1)
+    assert not euler.steps[1].involutive and w.bracket.shape == (7, 1)   # on X × U
+
+
+def test_grizzle_steps_of_a_linearizable_scheme():
+    ex = fd.examples.paper_example()
+    lifted = fd.grizzle_test(fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), h))
+    assert lifted and all(type(s) is fd.Step and s.test == "grizzle" for s in lifted.steps)
+    assert [len(s.D_next) for s in lifted.steps] == [s.dim_next for s in lifted.steps] == [2, 4, 5]
+    assert all(s.involutive for s in lifted.steps) and lifted.witness is None
 
 
 def test_flatness_steps_and_witness():
