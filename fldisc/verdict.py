@@ -50,7 +50,7 @@ class Verdict:
     >>> v = fd.discretization_map_test(fd.forward_euler_map(), 2)
     >>> bool(v), v.holds, v.witness
     (True, True, None)
-    >>> fd.Verdict(False, "a reason", witness=(1, 2))
+    >>> fd.Verdict(False, "a reason", witness=fd.Witness("static", "rank", step=1, dim=1))
     Verdict(fails: a reason)
     """
 
@@ -90,6 +90,42 @@ def _fields_text(record) -> str:
     shown = [f"{f.name}={_shown(getattr(record, f.name))}" for f in fields(record)
              if f.repr and not _empty(getattr(record, f.name))]
     return f"{type(record).__name__}({', '.join(shown)})"
+
+
+def _yes_no(verdict) -> str:
+    return "—" if verdict is None else ("yes" if verdict else "no")
+
+
+def _step_text(st) -> str:
+    """One line for a Step, in the notation of its test."""
+    span = f" = span{{{', '.join(st.labels)}}}" if st.labels else ""
+    if st.test == "static":
+        return f"G_{st.i}{span}: rank {st.dim}, involutive: {_yes_no(st.involutive)}"
+    if st.test == "grizzle":
+        i = st.i
+        return (f"Δ_{i}{span}: dim {st.dim}, dim(Δ_{i} + K) = {st.dim_sum}, dim(Δ_{i} ∩ K) = "
+                f"{st.dim_intersection}, Δ_{i} + K involutive: {_yes_no(st.involutive)}, "
+                f"dim D_{i + 1} = {st.dim_next}")
+    if st.test == "flatness":
+        k = st.i
+        return (f"Δ_{k}: dim {st.dim}; E_{k} of dim {st.dim_projectable} in G_{k - 1} of dim "
+                f"{st.dim_with_inputs} ({'' if st.projectable else 'not '}projectable)")
+    return repr(st)
+
+
+#: Where the distribution of a failing step lives, per test.
+_WHERE = {"static": "G_{}", "grizzle": "Δ_{} + K", "flatness": "Δ_{}"}
+
+
+def _witness_text(w) -> str:
+    """One line for a Witness: what failed, where."""
+    where = _WHERE.get(w.test, "step {}").format(w.step)
+    if w.kind == "bracket":
+        return f"[{w.pair[0]}, {w.pair[1]}] leaves {where}"
+    if w.kind in ("rank", "stops growing", "rank drop"):
+        at = " at the operating point" if w.kind == "rank drop" else ""
+        return f"{w.kind}: {where} has dimension {w.dim}{at}"
+    return repr(w)
 
 
 @dataclass(frozen=True, repr=False)
@@ -147,6 +183,10 @@ class Step:
     Witness : What makes a failing test fail.
     Verdict : The answer that carries the steps.
 
+    Notes
+    -----
+    The repr lists the fields that are set; ``str`` is one line in the notation of the test.
+
     Examples
     --------
     >>> import fldisc as fd
@@ -155,8 +195,13 @@ class Step:
     Step(test='static', i=1, dim=4, involutive=holds, labels=('g_1', 'g_2', 'ad_f g_1', 'ad_f g_2'))
     >>> st.i, st.dim, len(st.fields)
     (1, 4, 4)
-    >>> fd.Step("flatness", 1, 2, dim_projectable=2, dim_with_inputs=2, projectable=True)
+    >>> print(st)
+    G_1 = span{g_1, g_2, ad_f g_1, ad_f g_2}: rank 4, involutive: yes
+    >>> st = fd.Step("flatness", 1, 2, dim_projectable=2, dim_with_inputs=2, projectable=True)
+    >>> st
     Step(test='flatness', i=1, dim=2, dim_projectable=2, dim_with_inputs=2, projectable=True)
+    >>> print(st)
+    Δ_1: dim 2; E_1 of dim 2 in G_0 of dim 2 (projectable)
     """
 
     test: str
@@ -197,6 +242,9 @@ class Step:
 
     def __repr__(self) -> str:
         return _fields_text(self)
+
+    def __str__(self) -> str:
+        return _step_text(self)
 
 
 @dataclass(frozen=True, repr=False)
@@ -248,14 +296,23 @@ class Witness:
     Step : What a step of a test's recursion found.
     Verdict : The answer that carries the witness.
 
+    Notes
+    -----
+    The repr lists the fields that are set; ``str`` says in one line what failed, where.
+
     Examples
     --------
     >>> import fldisc as fd
     >>> w = fd.static_fl_test(fd.examples.paper_example().system).witness
     >>> w.kind, w.step, w.pair, w.bracket.T
     ('bracket', 0, ('g_1', 'g_2'), Matrix([[0, 0, 0, 1]]))
-    >>> fd.Witness("flatness", "stops growing", step=2, dim=3)
+    >>> print(w)
+    [g_1, g_2] leaves G_0
+    >>> w = fd.Witness("flatness", "stops growing", step=2, dim=3)
+    >>> w
     Witness(test='flatness', kind='stops growing', step=2, dim=3)
+    >>> print(w)
+    stops growing: Δ_2 has dimension 3
     """
 
     test: str
@@ -288,3 +345,6 @@ class Witness:
 
     def __repr__(self) -> str:
         return _fields_text(self)
+
+    def __str__(self) -> str:
+        return _witness_text(self)

@@ -67,6 +67,7 @@ def test_grizzle_steps_and_witness(method):
     w = euler.witness
     assert type(w) is fd.Witness and (w.test, w.kind, w.step, w.pair) == ("grizzle", "bracket", 1, ("D1,1", "K1"))
     assert not euler.steps[1].involutive and w.bracket.shape == (7, 1)   # on X × U
+    assert str(w) == "[D1,1, K1] leaves Δ_1 + K" and "Δ_1 + K involutive: no" in str(euler.steps[1])
 
 
 def test_grizzle_steps_of_a_linearizable_scheme():

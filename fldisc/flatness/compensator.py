@@ -611,14 +611,14 @@ class FlatCompensator(Frozen):
         h = self._constants(params)[0]
         steps, K, n = int(round(T / h)), np.asarray(gain, float), self.prolonged.n_plant
         rhs = compile_matrix(plant.rhs, plant.x, plant.u, plant.params)
-        pv = plant.param_values({k: v for k, v in dict(params or {}).items()
-                                 if str(k) in {str(p) for p in plant.params}})
+        plant_values = plant.param_values({k: v for k, v in dict(params or {}).items()
+                                           if str(k) in {str(p) for p in plant.params}})
         xs, us = [np.asarray(xi0, float)], []
         for k in range(steps):
             xi = xs[-1]
             v = self.input_for(xi, K @ self.differences(xi, params), params)
             w_next, u = self.feedback(xi, v, params)
-            sol = solve_ivp(lambda t, x: rhs(x, u, pv)[:, 0], (0.0, h), xi[:n], method="DOP853",
+            sol = solve_ivp(lambda t, x: rhs(x, u, plant_values)[:, 0], (0.0, h), xi[:n], method="DOP853",
                             rtol=1e-12, atol=1e-14)
             us.append(u)
             xs.append(np.concatenate([sol.y[:, -1], w_next]))

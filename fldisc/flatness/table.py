@@ -86,19 +86,19 @@ def book_schemes():
     """
     rows = []
     for name, ex in examples.gallery().items():
-        pv, out = dict(ex.params), [ex.outputs] if ex.outputs else []
+        values, out = dict(ex.params), [ex.outputs] if ex.outputs else []
         known = set(ex.system.x) | set(ex.system.params)
         plant_out = [y for y in out if sp.Matrix(y).free_symbols <= known]
         x0, n = tuple(ex.x0), ex.system.n
-        rows.append((f"{name}: Euler, plant", euler_discretization(ex.system, ex.h), pv, plant_out,
+        rows.append((f"{name}: Euler, plant", euler_discretization(ex.system, ex.h), values, plant_out,
                      x0[:n]))
         if ex.compensator is not None:
-            rows.append((f"{name}: Euler, extended", ex.scheme("euler"), pv, out, x0))
+            rows.append((f"{name}: Euler, extended", ex.scheme("euler"), values, out, x0))
         if ex.is_linearizable:
-            rows.append((f"{name}: lifted forward", ex.scheme("lifted forward"), pv, out, x0))
+            rows.append((f"{name}: lifted forward", ex.scheme("lifted forward"), values, out, x0))
         if name == "PVTOL":
             eps = ex.system.params[0]
-            rest = {k: v for k, v in pv.items() if k != eps}
+            rest = {k: v for k, v in values.items() if k != eps}
             y0 = [tuple(sp.Matrix(y).subs(eps, 0)) for y in out]
             for label, sysm in (("plant", ex.system), ("extended", ex.extended)):
                 rows.append((f"PVTOL, ε = 0: Euler, {label}",
@@ -106,7 +106,7 @@ def book_schemes():
                              rest, y0, x0[:sysm.n]))
         if name == "paper Example 1":
             model = zoh_model(ex.extended)[0]
-            rows.append(("paper Example 1: exact ZOH model (digital loop)", model, pv, out, x0))
+            rows.append(("paper Example 1: exact ZOH model (digital loop)", model, values, out, x0))
     return rows
 
 
@@ -145,26 +145,26 @@ def flatness_table(schemes=None, progress=None, timeout=None) -> FlatnessTable:
     schemes = book_schemes() if schemes is None else schemes
     rows = []
     with Budget("flatness_table", progress, timeout, total=len(schemes)) as budget:
-        for label, d, pv, candidates, *at in schemes:
+        for label, d, values, candidates, *at in schemes:
             budget.step(label)
-            rows.append(_row(label, d, pv or None, candidates, (at or [None])[0], budget))
+            rows.append(_row(label, d, values or None, candidates, (at or [None])[0], budget))
     return FlatnessTable(tuple(rows))
 
 
-def _row(label, d, pv, candidates, at, budget):
-    g = grizzle_test(d, params=pv)
+def _row(label, d, values, candidates, at, budget):
+    g = grizzle_test(d, params=values)
     try:
-        v = forward_flatness_test(d, params=pv, progress=budget)
+        v = forward_flatness_test(d, params=values, progress=budget)
     except UndecidedError:
         if at is None:
             raise
-        v = forward_flatness_test(d, at=at, params=pv, progress=budget)
+        v = forward_flatness_test(d, at=at, params=values, progress=budget)
     y = degrees = None
     if v and d.F is not None:
-        found = find_flat_output(d, candidates=candidates, params=pv, progress=budget)
+        found = find_flat_output(d, candidates=candidates, params=values, progress=budget)
         if not found and g:
             deltas = [sp.Matrix.hstack(*s.D) for s in g.steps if s.D]
-            found = find_flat_output(d, deltas=deltas, params=pv, progress=budget)
+            found = find_flat_output(d, deltas=deltas, params=values, progress=budget)
         y, degrees = (found.output, found.degrees) if found else (None, None)
     elif v and candidates:
         y = tuple(candidates[0])

@@ -60,8 +60,8 @@ def require_system(system, owner: str) -> ControlAffineSystem:
 
 def _substituted(system, params, owner):
     """(f, g, rational parameter point) with the given parameter values substituted."""
-    pp = param_point(system.params, params, owner)
-    return sp.Matrix(system.f).xreplace(pp), sp.Matrix(system.g).xreplace(pp), pp
+    given = param_point(system.params, params, owner)
+    return sp.Matrix(system.f).xreplace(given), sp.Matrix(system.g).xreplace(given), given
 
 
 #: The methods of :func:`static_fl_test`.
@@ -159,17 +159,17 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None, method: st
     system = require_system(system, "static_fl_test")
     if method not in METHODS:
         raise InvalidInputError(f"static_fl_test: method must be one of {METHODS}, got {method!r}")
-    f, g, pp = _substituted(system, params, "static_fl_test")
+    f, g, given_params = _substituted(system, params, "static_fl_test")
     point = None if at is None else as_point(system.x, at, "at", "static_fl_test")
     with Budget(f"static_fl_test({system.name})", progress, timeout, total=system.n) as budget:
         if method == "pointwise":
             try:
-                return _pointwise(system, f, g, pp, point, budget)
+                return _pointwise(system, f, g, given_params, point, budget)
             except Unsupported as exc:
                 note = f"decided symbolically: the pointwise path cannot carry {exc}"
         else:
             note = ""
-        v = _symbolic(system, f, g, pp, point, budget)
+        v = _symbolic(system, f, g, given_params, point, budget)
     return v if not note else Verdict(v.holds, f"{v.reason}; {note}", v.witness, v.steps)
 
 
@@ -179,10 +179,10 @@ def _full_step(i: int, n: int, m: int, full: int, fields) -> Step:
     return static_step(i, n, m, fields, full, involutive)
 
 
-def _symbolic(system, f, g, pp, point, budget) -> Verdict:
+def _symbolic(system, f, g, given_params, point, budget) -> Verdict:
     x, n, m = system.x, system.n, system.m
-    near = None if point is None else {**point, **pp}
-    generic = [p for p in system.params if p not in pp]
+    near = None if point is None else {**point, **given_params}
+    generic = [p for p in system.params if p not in given_params]
     where = "generically" if point is None else f"near {tuple(point.values())}"
     last = [sp.ImmutableMatrix(g[:, k]) for k in range(m)]  # ad_f^i g_k
     fields = list(last)
@@ -247,9 +247,9 @@ def _no_full_rank(system, steps) -> Verdict:
                    steps=tuple(steps))
 
 
-def _pointwise(system, f, g, pp, point, budget) -> Verdict:
+def _pointwise(system, f, g, given_params, point, budget) -> Verdict:
     x, n, m = system.x, system.n, system.m
-    generic = [p for p in system.params if p not in pp]
+    generic = [p for p in system.params if p not in given_params]
     where = "generically" if point is None else f"near {tuple(point.values())}"
     budget.step("the program of f and g at random points", done=0)
     pts = Points(f, g, x, generic, point)
