@@ -69,3 +69,9 @@ def test_records_are_equal_by_their_compared_fields():
     v2 = fd.static_fl_test(fd.examples.paper_example().system)
     assert v1.steps == v2.steps and v1.witness == v2.witness and v1 == v2
     assert fd.Step("flatness", 1, 2) != fd.Step("flatness", 1, 3)
+
+
+def test_examples_are_equal_only_to_themselves():
+    P = _pendulum("P")
+    a, c = (fd.examples.make_example(P, [x1], [0.1, 0.0], params={b: 1.0}, poles=[-2, -2]) for _ in range(2))
+    assert a != c and a == a and a.system == c.system

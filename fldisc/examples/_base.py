@@ -71,6 +71,17 @@ class Example:
     is_linearizable : bool
         Whether there is a linearization.
 
+    See Also
+    --------
+    fldisc.examples.make_example : An Example of one's own system.
+    fldisc.examples.gallery : The gallery of examples.
+    fldisc.widgets.explorer : The live explorer of an example.
+
+    Notes
+    -----
+    Equality is identity: an example holds the schemes and laws built for it, and two built
+    separately are different objects even from equal inputs (their systems compare equal).
+
     Examples
     --------
     >>> import fldisc as fd

@@ -53,6 +53,12 @@ class FlatnessVerdict(Verdict):
         A flat output of a forward-flat system, computed on first access; None when the
         system is not forward-flat or no flat output is found.
 
+    See Also
+    --------
+    fldisc.forward_flatness_test : Returns it.
+    fldisc.Step : Its steps.
+    fldisc.Witness : Its witness.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd

@@ -52,6 +52,12 @@ class DiscretizationMap(Frozen):
     DimensionError
         When x and v have different lengths or R¹, R² are not columns of length n.
 
+    See Also
+    --------
+    fldisc.AffineMap : The forward, backward, midpoint and θ maps.
+    fldisc.lift_map : The lift of a map through Φ.
+    fldisc.discretization_map_test : The axioms of a discretization map.
+
     Notes
     -----
     Equality is identity: a discretization map (and every subclass: AffineMap, LiftedMap) is a

@@ -36,6 +36,11 @@ class LiftedMap(DiscretizationMap):
     InvalidInputError
         When ``inner`` is not a DiscretizationMap or ``lin`` not a Linearization.
 
+    See Also
+    --------
+    fldisc.lift_map : Builds it.
+    fldisc.fl_discretization : The scheme it induces with the feedback.
+
     Examples
     --------
     >>> import fldisc as fd

@@ -70,6 +70,12 @@ class FLScheme(DiscreteSystem):
     image_form : sympy ImmutableMatrix or None
         Φ(ξ_{k+1}) in (ξ_k, μ_k), for the forward map.
 
+    See Also
+    --------
+    fldisc.fl_discretization : Builds it from a linearization, a map and a step.
+    fldisc.grizzle_test : Feedback linearizability of the scheme as a discrete-time system.
+    fldisc.simulate : Its closed loop.
+
     Examples
     --------
     >>> import fldisc as fd
