@@ -262,7 +262,7 @@ def pointwise_test(pb: Problem, progress=None, chains: int = CHAINS, seed: int =
         track = SymbolicTrack(pb)
         opcheck = OperatingPoint(pb, progs) if pb.op is not None else None
         how = f"pointwise path: {A.description}; {chains} independent chains of points, generic ranks kept"
-        steps: list = []
+        steps = []
         dim_prev = 0
         for i in range(n + 1):
             report.step(f"step {i}: Δ_{i} + K at the chain points", i)

@@ -197,7 +197,8 @@ def _symbolic_run(pb: Problem, report: Budget) -> Verdict:
     if rank_DF < n:
         return Verdict(False, f"{pb.name}: F is not a submersion (generic rank DF = {rank_DF} < n = {n}); "
                               f"a feedback-linearizable system is one (rank[A B] = n for a controllable "
-                              f"pair), so it is not feedback linearizable", witness=Witness("grizzle", "rank DF", dim=rank_DF))
+                              f"pair), so it is not feedback linearizable",
+                       witness=Witness("grizzle", "rank DF", dim=rank_DF))
     track = SymbolicTrack(pb)
     report.step("the kernel K = ker DF", 0)
     K = track.K
