@@ -222,22 +222,22 @@ class Step:
 
     @property
     def fields(self) -> tuple:
-        """Static: the fields spanning G_i (sympy column matrices)."""
+        """The fields spanning G_i, as sympy columns (the static test)."""
         return _lazy(self, "fields")
 
     @property
     def Delta(self):
-        """Grizzle: Δ_i on X × U, a :class:`~fldisc.geometry.Distribution`."""
+        """Δ_i on X × U, a :class:`~fldisc.geometry.Distribution` (Grizzle's test)."""
         return _lazy(self, "Delta")
 
     @property
     def D(self) -> tuple:
-        """Grizzle: the fields of D_i on X."""
+        """The fields of D_i on X (Grizzle's test)."""
         return _lazy(self, "D")
 
     @property
     def D_next(self) -> tuple:
-        """Grizzle: the fields of D_(i+1) on X (empty when the step failed before)."""
+        """The fields of D_(i+1) on X, empty when the step failed before (Grizzle's test)."""
         return _lazy(self, "D_next")
 
     def __repr__(self) -> str:

@@ -135,7 +135,6 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     --------
     fldisc.Linearization : The linearizing coordinates and feedback of a system.
     fldisc.FeedbackLaw : The linearizing feedback with a linear law v = Kz.
-    fldisc.find_linearizing_output : Search for linearizing outputs of a system.
     fldisc.static_fl_test : Static feedback linearizability of a continuous-time system.
 
     Examples

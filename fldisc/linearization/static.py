@@ -137,7 +137,6 @@ def static_fl_test(system: ControlAffineSystem, at=None, params=None, method: st
     --------
     fldisc.grizzle_test : Feedback linearizability of a discrete-time system (Grizzle).
     fldisc.forward_flatness_test : Forward flatness of a discrete-time system.
-    fldisc.find_linearizing_output : Search for linearizing outputs of a system.
     fldisc.linearize_by_outputs : The linearization Φ, α, β from linearizing outputs.
     fldisc.Verdict : The answer, with its Step records and Witness.
 
