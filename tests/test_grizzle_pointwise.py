@@ -135,7 +135,7 @@ def test_float_witness_is_a_real_point_where_the_bracket_leaves():
     assert all(isinstance(c, sp.Float) for c in p.values()) and set(p) == set(scheme.x + scheme.u + (h,) + scheme.params)
     assert rank_at(S.row_join(w.bracket), p) == rank_at(S, p) + 1 == step.dim_sum + 1
     assert max(abs(e) for e in (sp.Matrix(w.bracket).evalf(40, subs=p) - w.value)) < 1e-25
-    assert "a" in dict(w) and "computed on access" in repr(fd.grizzle_test(scheme).witness)
+    assert w.symbolic_names == ("a", "b", "bracket") and "Matrix" not in repr(w)
 
 
 def test_operating_point_off_equilibrium_uses_preimages():
@@ -180,14 +180,21 @@ def test_a_rank_drop_at_the_operating_point_fails_the_test():
         assert not v and "operating point" in v.reason and v.witness.step == 1, v.reason
 
 
-def test_records_build_symbolic_objects_on_access_only():
+def test_records_build_symbolic_objects_on_access_only(monkeypatch):
+    calls = []
+    for name in ("delta", "fields"):
+        def counted(self, i, _original=getattr(SymbolicTrack, name), _name=name):
+            calls.append((_name, i))
+            return _original(self, i)
+        monkeypatch.setattr(SymbolicTrack, name, counted)
     ex = fd.examples.curved_chain(3)
     v = fd.grizzle_test(ex.scheme("euler", h))
     step = v.steps[1]
-    assert "_D_next" in step.__dict__ and step.__dict__["_D_next"] is None
+    assert calls == []
     assert len(step.D_next) == step.dim_next == 2 and len(step.D) == 1
     assert step.Delta.rank() == step.dim
-    assert "involutive=yes" in repr(step)
+    assert ("fields", 2) in calls and ("delta", 1) in calls
+    assert "involutive=holds" in repr(step)
     with pytest.raises(AttributeError):
         step.dim_sum = 0
 
