@@ -34,8 +34,8 @@ def test_parameters_reach_every_numeric_path(pendulum_b):
     P = pendulum_b
     lin = fd.linearize_by_outputs(P, [x1])
     scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
-    assert scheme.certificate(params={b: 2.0})
-    assert scheme.certificate(params={"b": 0.5}, at=[0.3, -0.1])
+    assert scheme.verify(params={b: 2.0})
+    assert scheme.verify(params={"b": 0.5}, at=[0.3, -0.1])
     assert fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0]) is lin          # generic b
     assert fd.linearize_by_outputs(P, [x1], at=[0.1, 0.0], params={b: 2}) is lin
     K = [[-1.0, -2.0]]
@@ -56,7 +56,7 @@ def test_a_missing_parameter_is_named(pendulum_b):
     P = pendulum_b
     lin = fd.linearize_by_outputs(P, [x1])
     scheme = fd.fl_discretization(lin, fd.forward_euler_map(), h)
-    for call in (lambda: scheme.certificate(), lambda: lin.check_regular([0.1, 0.0]),
+    for call in (lambda: scheme.verify(), lambda: lin.check_regular([0.1, 0.0]),
                  lambda: fd.simulate(scheme, [0.3, 0.1], fd.LinearLaw([[-1, -2]], lin), 0.01, 1.0),
                  lambda: lin.controller([[-1, -2]]), lambda: lin.phi_numeric([0.1, 0.2])):
         with pytest.raises(ParameterError, match="parameter.*b"):
@@ -122,7 +122,7 @@ def test_states_named_like_the_new_inputs():
     z = lin.phi_numeric(point, params=ex.params)
     a = float(lin.alpha[0].subs({**dict(zip(ex.system.x, point)), **ex.params}))
     beta = float(lin.beta[0, 0].subs({**dict(zip(ex.system.x, point)), **ex.params}))
-    np.testing.assert_allclose(law(point), [a + beta * (law.gain @ z)[0]], rtol=1e-12)
+    np.testing.assert_allclose(law(point), [a + beta * (law.K @ z)[0]], rtol=1e-12)
 
 
 def test_states_named_like_the_linear_coordinates():
@@ -169,7 +169,7 @@ def test_every_method_gives_the_same_trajectory(name):
     T = min(ex.T, 100 * ex.h)
     for kind in ("euler", "lifted forward", "lifted midpoint"):
         scheme = ex.scheme(kind)
-        law = fd.LinearLaw(ex.controller.gain) if kind == "lifted midpoint" else ex.controller
+        law = fd.LinearLaw(ex.controller.K) if kind == "lifted midpoint" else ex.controller
         runs = [fd.simulate(scheme, ex.x0, law, T=T, params=ex.params or None, method=m)
                 for m in fd.simulation.methods_for(scheme, law)]
         for traj in runs:
@@ -250,7 +250,7 @@ def test_examples_and_results_are_immutable(paper):
     with pytest.raises(ValueError):
         traj.x[0, 0] = 1.0
     with pytest.raises(ValueError):
-        paper.controller.gain[0, 0] = 1.0
+        paper.controller.K[0, 0] = 1.0
 
 
 def test_an_examples_schemes_are_kept_by_the_example(paper):
@@ -349,7 +349,7 @@ def test_clear_caches_forgets_every_kept_value():
 def test_a_certificate_is_never_vacuous(paper):
     scheme = paper.scheme("lifted forward", h)
     with pytest.raises(fd.errors.InvalidInputError, match="samples"):
-        scheme.certificate(samples=0)
-    zero = scheme.certificate(feedback=lambda xi, v: np.zeros(2), at=paper.x0)
+        scheme.verify(samples=0)
+    zero = scheme.verify(feedback=lambda xi, v: np.zeros(2), at=paper.x0)
     assert not zero and zero.witness is not None
-    assert scheme.certificate(at=paper.x0, samples=1)
+    assert scheme.verify(at=paper.x0, samples=1)

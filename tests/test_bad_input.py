@@ -76,8 +76,8 @@ ROWS = [
     ("brunovsky: empty", lambda: fd.brunovsky([]), E.InvalidInputError, "brunovsky"),
     ("brunovsky: string", lambda: fd.brunovsky("12"), E.InvalidInputError, "brunovsky"),
     ("theta_map: 2", lambda: fd.theta_map(2), E.InvalidInputError, "outside [0, 1]"),
-    ("is_discretization_map: 2.5", lambda: fd.is_discretization_map(fd.midpoint_map(), 2.5), E.InvalidInputError, "dimension n"),
-    ("is_discretization_map: None", lambda: fd.is_discretization_map(None, 2), E.InvalidInputError, "is_discretization_map"),
+    ("discretization_map_test: 2.5", lambda: fd.discretization_map_test(fd.midpoint_map(), 2.5), E.InvalidInputError, "dimension n"),
+    ("discretization_map_test: None", lambda: fd.discretization_map_test(None, 2), E.InvalidInputError, "discretization_map_test"),
     ("lift_map: None", lambda: fd.lift_map(fd.midpoint_map(), None), E.InvalidInputError, "lift_map"),
     ("euler: h 0", lambda: fd.euler_discretization(PEND, 0), E.StepSizeError, "h = 0"),
     ("euler: h nan", lambda: fd.euler_discretization(PEND, NAN), E.StepSizeError, "not a positive finite"),
@@ -91,12 +91,12 @@ ROWS = [
     ("step: nan", lambda: EUL.step([NAN, 0, 0, 0, 0], [0, 0]), E.NonFiniteError, "not finite"),
     ("step: h 0", lambda: EUL.step(EX.x0, [0, 0], h=0), E.StepSizeError, "h = 0"),
     ("step: params", lambda: fd.euler_discretization(LANDER.system, 0.1).step([1, 0], [0]), E.ParameterError, "g"),
-    ("certificate: samples 0", lambda: FWD.certificate(samples=0), E.InvalidInputError, "samples"),
-    ("certificate: h_value 0", lambda: FWD.certificate(h_value=0), E.StepSizeError, "certificate"),
-    ("certificate: at nan", lambda: FWD.certificate(at=[NAN, 0, 0, 0, 0]), E.NonFiniteError, "certificate at"),
-    ("certificate: at length", lambda: FWD.certificate(at=[0, 0]), E.DimensionError, "certificate at"),
-    ("certificate: at singular", lambda: FWD.certificate(at=[0.5, 0.2, -1.0, 0.0, 3.0]), E.SingularPointError, "singular set"),
-    ("certificate: feedback", lambda: FWD.certificate(feedback="ours"), E.InvalidInputError, "feedback must be"),
+    ("certificate: samples 0", lambda: FWD.verify(samples=0), E.InvalidInputError, "samples"),
+    ("certificate: h_value 0", lambda: FWD.verify(h_value=0), E.StepSizeError, "certificate"),
+    ("certificate: at nan", lambda: FWD.verify(at=[NAN, 0, 0, 0, 0]), E.NonFiniteError, "certificate at"),
+    ("certificate: at length", lambda: FWD.verify(at=[0, 0]), E.DimensionError, "certificate at"),
+    ("certificate: at singular", lambda: FWD.verify(at=[0.5, 0.2, -1.0, 0.0, 3.0]), E.SingularPointError, "singular set"),
+    ("certificate: feedback", lambda: FWD.verify(feedback="ours"), E.InvalidInputError, "feedback must be"),
     ("feedback: shape", lambda: MID.feedback([0, 0], [0, 0]), E.DimensionError, "ξ of shape"),
     ("check_regular: nan", lambda: LIN.check_regular([NAN, 0, 0, 0, 0]), E.NonFiniteError, "not finite"),
     ("check_regular: singular", lambda: LIN.check_regular([0.5, 0.2, -1.0, 0.0, 3.0]), E.SingularPointError, "singular set"),
@@ -124,7 +124,7 @@ ROWS = [
     ("global_error: None", lambda: fd.global_error(None, TRAJ), E.InvalidInputError, "global_error"),
     ("observed_order: one", lambda: fd.simulation.observed_order([1.0], [0.1]), E.InvalidInputError, "at least two"),
     ("observed_order: zero", lambda: fd.simulation.observed_order([0.0, 1.0], [0.1, 0.2]), E.InvalidInputError, "positive"),
-    ("closed_loop_matrix: euler", lambda: fd.simulation.closed_loop_matrix(EUL, EX.controller.gain, 0.01), E.InvalidInputError, "FL scheme"),
+    ("closed_loop_matrix: euler", lambda: fd.simulation.closed_loop_matrix(EUL, EX.controller.K, 0.01), E.InvalidInputError, "FL scheme"),
     ("initial_state: nan", lambda: fd.simulation.initial_state(LIN, [NAN] * 5, EX.x0), E.NonFiniteError, "initial_state"),
     ("initial_state: no preimage", lambda: fd.simulation.initial_state(LIN, [0, 0, 0, 1, 1], EX.x0), E.DomainError, "outside the domain"),
     ("Example.scheme", lambda: EX.scheme("rk4"), E.InvalidInputError, "scheme must be"),
@@ -184,7 +184,7 @@ def test_numeric_entry_points_never_return_nan(x, v, hv):
     _finite_or_error(lambda: FWD.step(x, v, h=hv))
     _finite_or_error(lambda: MID.feedback(x, v, h=hv))
     _finite_or_error(lambda: fd.simulate(FWD, x, EX.controller, hv, 10 * hv, on_failure="return"))
-    _finite_or_error(lambda: fd.simulate(MID, x, fd.LinearLaw(EX.controller.gain), hv, 5 * hv, on_failure="return"))
+    _finite_or_error(lambda: fd.simulate(MID, x, fd.LinearLaw(EX.controller.K), hv, 5 * hv, on_failure="return"))
 
 
 MORE_ROWS = [

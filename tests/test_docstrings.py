@@ -45,7 +45,7 @@ SURFACE = ("fldisc", "fldisc.simulation", "fldisc.examples", "fldisc.schemes")
 CHECKED_MODULES = (
     "fldisc.systems", "fldisc.geometry", "fldisc.grizzle", "fldisc.linearization", "fldisc.maps", "fldisc.verdict",
     "fldisc._params", "fldisc.schemes.base", "fldisc.schemes.discrete", "fldisc.schemes.fl", "fldisc.numeric",
-    "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws", "fldisc.simulation.gains", "fldisc.simulation.tracking",
+    "fldisc.numeric.ccode", "fldisc.simulation.accuracy", "fldisc.simulation.laws", "fldisc.simulation.tracking",
     "fldisc.simulation.loops", "fldisc.simulation.references", "fldisc.simulation.stability",
     "fldisc.simulation.trajectory", "fldisc.simulation.kernel", "fldisc.simulation.cabi",
     "fldisc.simulation.driver", "fldisc.simulation.digital", "fldisc.examples",
@@ -246,7 +246,7 @@ def test_raises_names_real_exceptions(qual, obj, kind):
 
 def test_the_surface_is_covered():
     names = {q for q, _, _ in TARGETS}
-    assert {"fldisc.simulate", "fldisc.ControlAffineSystem.param_values", "fldisc.FLScheme.certificate",
+    assert {"fldisc.simulate", "fldisc.ControlAffineSystem.param_values", "fldisc.FLScheme.verify",
             "fldisc.examples.Example.scheme", "fldisc.simulation.TrackingLaw.offsets",
             "fldisc.simulation.kernel.LoopLibrary.run"} <= names
     assert len(TARGETS) > 150

@@ -76,6 +76,17 @@ class Example:
     is_linearizable : bool
         Whether there is a linearization.
 
+    See Also
+    --------
+    fldisc.examples.make_example : An Example of one's own system.
+    fldisc.examples.gallery : The gallery of examples.
+    fldisc.widgets.explorer : The live explorer of an example.
+
+    Notes
+    -----
+    Equality is identity: an example holds the schemes and laws built for it, and two built
+    separately are different objects even from equal inputs (their systems compare equal).
+
     Examples
     --------
     >>> import fldisc as fd
@@ -310,6 +321,12 @@ def make_example(system, outputs, x0, *, compensator=None, params=None, h: float
     SingularPointError
         When x0 lies on the singular set.
 
+    See Also
+    --------
+    fldisc.examples.gallery : The gallery of example systems.
+    fldisc.widgets.explorer : The live explorer of an example.
+    fldisc.widgets.static_explorer : The kernel-free explorer of an example.
+
     Examples
     --------
     A pendulum with a gain b on its torque, kept as a parameter:
@@ -321,7 +338,7 @@ def make_example(system, outputs, x0, *, compensator=None, params=None, h: float
     ...                               params=[b], name="pendulum")
     >>> ex = fd.examples.make_example(pend, [x1], [0.3, 0.0], params={"b": 2.0},
     ...                               h=0.05, T=5.0, poles=[-1, -2])
-    >>> ex.controller.gain.tolist(), dict(ex.params)
+    >>> ex.controller.K.tolist(), dict(ex.params)
     ([[-2.0, -3.0]], {b: 2.0})
     >>> fd.examples.make_example(pend, [x1], [0.3, 0.0], poles=[-1, -2])
     Traceback (most recent call last):

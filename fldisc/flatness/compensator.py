@@ -12,7 +12,7 @@ endogenous dynamic compensator
 
 under which z⁺ = A z + B v, a chain of κ_j delays per component (A shifts, B feeds v_j in at
 the end of chain j). :func:`flat_compensator` searches the delays d (smallest total first; the
-delayed scheme is :func:`~fldisc.flatness.prolong`'s) and :meth:`FlatCompensator.certificate`
+delayed scheme is :func:`~fldisc.flatness.prolong`'s) and :meth:`FlatCompensator.verify`
 checks the closed loop. Whether such a compensator exists at all is the forward-flatness
 question (:func:`~fldisc.flatness.forward_flatness_test`).
 """
@@ -365,10 +365,10 @@ class FlatCompensator(Frozen):
         c, ub = self._constants(params), self.new_input(xi, v, params, start)
         return self._funs["F"](np.asarray(xi, float), ub, c)[:, 0]
 
-    # --- the certificate ------------------------------------------------------------------------
+    # --- verification -----------------------------------------------------------------------------
 
-    def certificate(self, method: str = "pointwise", points: int = 5, params=None, seed: int = 0,
-                    at=None, progress=None, timeout=None) -> Verdict:
+    def verify(self, method: str = "pointwise", points: int = 5, params=None, seed: int = 0,
+               at=None, progress=None, timeout=None) -> Verdict:
         """Whether the closed loop is z⁺ = A z + B v: numerically at random points, or symbolically.
 
         Pointwise: at ``points`` random (x, w) and v = y^[κ](x, w, ū*) for a random ū* (the step
@@ -411,19 +411,19 @@ class FlatCompensator(Frozen):
         >>> from fldisc.flatness import flat_compensator
         >>> ex = fd.examples.unicycle()
         >>> c = flat_compensator(fd.euler_discretization(ex.system, 0.1), ex.system.x[:2])
-        >>> bool(c.certificate()), bool(c.certificate("symbolic"))
+        >>> bool(c.verify()), bool(c.verify("symbolic"))
         (True, True)
         """
         if method not in ("pointwise", "symbolic"):
-            raise InvalidInputError(f"certificate: method must be 'pointwise' or 'symbolic', got {method!r}")
-        with Budget(f"certificate({self.prolonged.name!r})", progress, timeout) as budget:
+            raise InvalidInputError(f"FlatCompensator.verify: method must be 'pointwise' or 'symbolic', got {method!r}")
+        with Budget(f"verify({self.prolonged.name!r})", progress, timeout) as budget:
             if method == "symbolic":
-                return self._symbolic_certificate(budget)
-            return self._pointwise_certificate(points, params, seed, at, budget)
+                return self._symbolic_verify(budget)
+            return self._pointwise_verify(points, params, seed, at, budget)
 
-    def _pointwise_certificate(self, points, params, seed, at, budget) -> Verdict:
+    def _pointwise_verify(self, points, params, seed, at, budget) -> Verdict:
         P = self.prolonged
-        model = ShiftModel(P, params, "certificate")
+        model = ShiftModel(P, params, "FlatCompensator.verify")
         rng = np.random.default_rng(seed)
         A, B = np.array(self.A, float), np.array(self.B, float)
         worst = 0.0
@@ -447,7 +447,7 @@ class FlatCompensator(Frozen):
         c = self._constants(c)
         return _full(self._funs["dz"](xi, ub, c)) and _full(self._funs["dtop"](xi, ub, c))
 
-    def _symbolic_certificate(self, budget) -> Verdict:
+    def _symbolic_verify(self, budget) -> Verdict:
         P = self.prolonged
         rule = dict(zip(P.x, P.F))
         ends = set(np.cumsum(self.kappa) - 1)
@@ -564,7 +564,7 @@ class FlatCompensator(Frozen):
         >>> from fldisc.flatness import flat_compensator
         >>> ex = fd.examples.unicycle()
         >>> c = flat_compensator(fd.euler_discretization(ex.system, ex.h), ex.system.x[:2])
-        >>> traj = c.simulate(ex.x0, ex.controller.gain, T=1.0)
+        >>> traj = c.simulate(ex.x0, ex.controller.K, T=1.0)
         >>> traj.x.shape, traj.u.shape
         ((21, 4), (20, 2))
         """
@@ -605,20 +605,20 @@ class FlatCompensator(Frozen):
         >>> from fldisc.flatness import flat_compensator
         >>> ex = fd.examples.unicycle()
         >>> c = flat_compensator(fd.euler_discretization(ex.system, ex.h), ex.system.x[:2])
-        >>> c.digital_loop(ex.system, ex.x0, ex.controller.gain, T=0.5).x.shape
+        >>> c.digital_loop(ex.system, ex.x0, ex.controller.K, T=0.5).x.shape
         (11, 4)
         """
         h = self._constants(params)[0]
         steps, K, n = int(round(T / h)), np.asarray(gain, float), self.prolonged.n_plant
         rhs = compile_matrix(plant.rhs, plant.x, plant.u, plant.params)
-        pv = plant.param_values({k: v for k, v in dict(params or {}).items()
-                                 if str(k) in {str(p) for p in plant.params}})
+        plant_values = plant.param_values({k: v for k, v in dict(params or {}).items()
+                                           if str(k) in {str(p) for p in plant.params}})
         xs, us = [np.asarray(xi0, float)], []
         for k in range(steps):
             xi = xs[-1]
             v = self.input_for(xi, K @ self.differences(xi, params), params)
             w_next, u = self.feedback(xi, v, params)
-            sol = solve_ivp(lambda t, x: rhs(x, u, pv)[:, 0], (0.0, h), xi[:n], method="DOP853",
+            sol = solve_ivp(lambda t, x: rhs(x, u, plant_values)[:, 0], (0.0, h), xi[:n], method="DOP853",
                             rtol=1e-12, atol=1e-14)
             us.append(u)
             xs.append(np.concatenate([sol.y[:, -1], w_next]))

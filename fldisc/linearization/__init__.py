@@ -14,11 +14,12 @@ the singular set, the regularity check) is :meth:`Linearization.numeric`, a
 ``params={symbol or name: value}``.
 """
 
-from .law import FeedbackLaw
+from .law import FeedbackLaw, gain_array
 from .numeric_side import LinearizationNumeric
 from .outputs import linearize_by_outputs, relative_degree
 from .static import brunovsky, require_system, static_fl_test
 from .transform import Linearization
 
-__all__ = ["FeedbackLaw", "Linearization", "LinearizationNumeric", "brunovsky", "linearize_by_outputs", "relative_degree",
+__all__ = ["FeedbackLaw", "Linearization", "LinearizationNumeric", "brunovsky", "gain_array",
+           "linearize_by_outputs", "relative_degree",
            "require_system", "static_fl_test"]

@@ -133,6 +133,12 @@ def linearize_by_outputs(system: ControlAffineSystem, outputs: Sequence, at=None
     TimeLimitError
         When ``timeout`` runs out.
 
+    See Also
+    --------
+    fldisc.Linearization : The linearizing coordinates and feedback of a system.
+    fldisc.FeedbackLaw : The linearizing feedback with a linear law v = Kz.
+    fldisc.static_fl_test : Static feedback linearizability of a continuous-time system.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd

@@ -77,6 +77,18 @@ class DiscretizationMap(Frozen):
     DimensionError
         When x and v have different lengths or R¹, R² are not columns of length n.
 
+    See Also
+    --------
+    fldisc.AffineMap : The forward, backward, midpoint and θ maps.
+    fldisc.lift_map : The lift of a map through Φ.
+    fldisc.discretization_map_test : The axioms of a discretization map.
+
+    Notes
+    -----
+    Equality is identity: a discretization map (and every subclass: AffineMap, LiftedMap) is a
+    construction that schemes record and reuse, and two built separately are different objects
+    even from equal inputs.
+
     Examples
     --------
     A map of one's own, a discretization map that is not symmetric:
@@ -84,7 +96,7 @@ class DiscretizationMap(Frozen):
     >>> import sympy as sp, fldisc as fd
     >>> a, b = sp.symbols("a b")
     >>> R = fd.DiscretizationMap([a - b / 2], [a + b / 2 + b**2], [a], [b], name="curved midpoint")
-    >>> bool(fd.is_discretization_map(R, 1)), bool(fd.is_symmetric(R))
+    >>> bool(fd.discretization_map_test(R, 1)), bool(fd.is_symmetric(R))
     (True, False)
     """
 
@@ -198,7 +210,7 @@ class AffineMap(DiscretizationMap):
     z⁺ = A_h z + B_h v with A_h = (I − θhA)⁻¹(I + (1 − θ)hA), B_h = (I − θhA)⁻¹hB.
 
     Defined on every ℝⁿ (``dim`` is None). The constructor does not check the axiom b − a = 1:
-    :func:`is_discretization_map` does, and every scheme builder calls it.
+    :func:`discretization_map_test` does, and every scheme builder calls it.
 
     Parameters
     ----------
@@ -213,13 +225,21 @@ class AffineMap(DiscretizationMap):
         θ = −a.
     name : str
 
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.discretization_map_test : The axioms of a discretization map.
+
     Examples
     --------
     >>> import fldisc as fd
     >>> R = fd.AffineMap(-0.5, 0.5, "my midpoint")
     >>> R.a, R.b, R.theta
     (-1/2, 1/2, 1/2)
-    >>> bool(fd.is_discretization_map(fd.AffineMap(0, 2, "x + 2v"), 1))
+    >>> bool(fd.discretization_map_test(fd.AffineMap(0, 2, "x + 2v"), 1))
     False
     """
 
@@ -275,6 +295,14 @@ def forward_euler_map() -> AffineMap:
     AffineMap
         a = 0, b = 1 (θ = 0).
 
+    See Also
+    --------
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
+    fldisc.discretization_map_test : The axioms of a discretization map.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -293,6 +321,13 @@ def backward_euler_map() -> AffineMap:
     AffineMap
         a = −1, b = 0 (θ = 1).
 
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
@@ -310,6 +345,13 @@ def midpoint_map() -> AffineMap:
     -------
     AffineMap
         a = −1/2, b = 1/2 (θ = 1/2).
+
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.theta_map : The θ-method discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
 
     Examples
     --------
@@ -339,6 +381,13 @@ def theta_map(theta) -> AffineMap:
     ------
     InvalidInputError
         When θ is not a number or lies outside [0, 1].
+
+    See Also
+    --------
+    fldisc.forward_euler_map : The forward Euler discretization map.
+    fldisc.backward_euler_map : The backward Euler discretization map.
+    fldisc.midpoint_map : The midpoint discretization map.
+    fldisc.lift_map : The lift of a discretization map through Φ.
 
     Examples
     --------

@@ -37,12 +37,17 @@ class LiftedMap(DiscretizationMap):
     InvalidInputError
         When ``inner`` is not a DiscretizationMap or ``lin`` not a Linearization.
 
+    See Also
+    --------
+    fldisc.lift_map : Builds it.
+    fldisc.fl_discretization : The scheme it induces with the feedback.
+
     Examples
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> RM = fd.lift_map(fd.forward_euler_map(), ex.linearization)
-    >>> RM.dim, bool(fd.is_discretization_map(RM, 5))
+    >>> RM.dim, bool(fd.discretization_map_test(RM, 5))
     (5, True)
     """
 
@@ -151,7 +156,7 @@ def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
     """The lift (Φ⁻¹ × Φ⁻¹) ∘ R ∘ TΦ of a map R on the linear coordinates (paper: ``r_lift``).
 
     By Proposition ``r_lift`` the lift of a discretization map through a diffeomorphism is a
-    discretization map; :func:`is_discretization_map` confirms it symbolically.
+    discretization map; :func:`discretization_map_test` confirms it symbolically.
 
     Parameters
     ----------
@@ -169,12 +174,18 @@ def lift_map(R: DiscretizationMap, lin) -> LiftedMap:
     InvalidInputError
         When R is not a DiscretizationMap or ``lin`` not a Linearization.
 
+    See Also
+    --------
+    fldisc.discretization_map_test : The axioms of a discretization map.
+    fldisc.fl_discretization : The feedback-linearizable scheme of the main theorem.
+    fldisc.linearize_by_outputs : The linearization Φ, α, β from linearizing outputs.
+
     Examples
     --------
     >>> import fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> RM = fd.lift_map(fd.midpoint_map(), ex.linearization)
-    >>> RM, bool(fd.is_discretization_map(RM, 5))
+    >>> RM, bool(fd.discretization_map_test(RM, 5))
     (LiftedMap(midpoint map), True)
     """
     return LiftedMap(R, lin)

@@ -41,7 +41,7 @@ class FLScheme(DiscreteSystem):
     :meth:`feedback` (ξ_k, v_k) ↦ μ_k = α(y_k) + β(y_k)v_k, where the base point y_k solves
     Φ(y_k) = (I − θhA)⁻¹(Φ(ξ_k) + θhBv_k). For θ = 0 (forward map) y_k = ξ_k and the feedback is
     the paper's μ_k = α(ξ_k) + β(ξ_k)v_k; for θ ≠ 0 that formula is not exact (see
-    :meth:`certificate` with ``feedback="paper"``).
+    :meth:`verify` with ``feedback="paper"``).
 
     Built by :func:`~fldisc.schemes.fl_discretization`, which checks the arguments.
 
@@ -73,6 +73,12 @@ class FLScheme(DiscreteSystem):
         θ of the inner map.
     image_form : sympy ImmutableMatrix or None
         Φ(ξ_{k+1}) in (ξ_k, μ_k), for the forward map.
+
+    See Also
+    --------
+    fldisc.fl_discretization : Builds it from a linearization, a map and a step.
+    fldisc.grizzle_test : Feedback linearizability of the scheme as a discrete-time system.
+    fldisc.simulate : Its closed loop.
 
     Examples
     --------
@@ -344,9 +350,9 @@ class FLScheme(DiscreteSystem):
         return None if self._target is None else sp.ImmutableMatrix(self._target)
 
     # --- the certificate ----------------------------------------------------------------------
-    def certificate(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
-                    seed: int = 0, radius: float = 0.1, params=None, method: str = "numeric",
-                    points: int = 3, progress=None, timeout=None) -> Verdict:
+    def verify(self, at=None, feedback=None, samples: int = 5, h_value: float | None = None,
+               seed: int = 0, radius: float = 0.1, params=None, method: str = "numeric",
+               points: int = 3, progress=None, timeout=None) -> Verdict:
         """Check that z_{k+1} = A_h z_k + B_h v_k under the discrete feedback.
 
         The claim rests on three identities, with μ = α(y) + β(y)v, X = F + Gμ and ζ = Φ(y):
@@ -430,12 +436,12 @@ class FLScheme(DiscreteSystem):
         >>> import fldisc as fd
         >>> ex = fd.examples.paper_example()
         >>> s = fd.fl_discretization(ex.linearization, fd.midpoint_map(), 0.01)
-        >>> v = s.certificate(at=ex.x0)
+        >>> v = s.verify(at=ex.x0)
         >>> bool(v), "Schwartz–Zippel" in v.reason
         (True, True)
-        >>> bool(s.certificate(at=ex.x0, method="symbolic"))
+        >>> bool(s.verify(at=ex.x0, method="symbolic"))
         True
-        >>> bool(s.certificate(at=ex.x0, feedback="paper"))
+        >>> bool(s.verify(at=ex.x0, feedback="paper"))
         False
         """
         owner = f"{self.name}: certificate"
@@ -651,7 +657,7 @@ def fl_discretization(lin, R: DiscretizationMap, h, progress=None, timeout=None)
     -------
     FLScheme
         In z = Φ(ξ) and with its discrete feedback, z_{k+1} = A_h z_k + B_h v_k (see
-        :meth:`FLScheme.certificate`).
+        :meth:`FLScheme.verify`).
 
     Raises
     ------
@@ -664,12 +670,20 @@ def fl_discretization(lin, R: DiscretizationMap, h, progress=None, timeout=None)
     TimeLimitError
         When ``timeout`` runs out.
 
+    See Also
+    --------
+    fldisc.lift_map : The lift of a discretization map through Φ.
+    fldisc.euler_discretization : The explicit Euler scheme of a system.
+    fldisc.induced_scheme : The scheme a discretization map induces.
+    fldisc.grizzle_test : Feedback linearizability of a discrete-time system (Grizzle).
+    fldisc.simulate : The closed loop of a scheme.
+
     Examples
     --------
     >>> import sympy as sp, fldisc as fd
     >>> ex = fd.examples.paper_example()
     >>> scheme = fd.fl_discretization(ex.linearization, fd.forward_euler_map(), 0.01)
-    >>> bool(scheme.certificate(at=ex.x0))
+    >>> bool(scheme.verify(at=ex.x0))
     True
     """
     if not isinstance(lin, Linearization):

@@ -249,7 +249,7 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
 
     def paper_feedback(self, X, v, params=None) -> np.ndarray:
         """μ_k = α̃(ξ_k) + β̃(ξ_k)v_k, the continuous-time law at the current state (not exact for a
-        two-step scheme: see :meth:`certificate` with ``feedback="paper"``).
+        two-step scheme: see :meth:`verify` with ``feedback="paper"``).
 
         Parameters
         ----------
@@ -369,11 +369,11 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         >>> import numpy as np, fldisc as fd
         >>> ex = fd.examples.paper_example()
         >>> ab2 = fd.schemes.lifted_two_step(ex.extended, ex.linearization, "AB2", 0.01)
-        >>> law = ab2.linear_law(ex.controller.gain)
+        >>> law = ab2.linear_law(ex.controller.K)
         >>> law(ab2.start(ex.x0, ex.controller(ex.x0))).shape
         (2,)
         """
-        from ..simulation.gains import gain_array
+        from ..linearization import gain_array
 
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
         hv = self.step_size(h) if self.is_implicit or h is not None else None

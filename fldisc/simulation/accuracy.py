@@ -37,6 +37,11 @@ def global_error(traj: Trajectory, ref: Trajectory, ord=2) -> np.ndarray:
     DimensionError
         When the states have different shapes.
 
+    See Also
+    --------
+    fldisc.simulate : The closed loop of a scheme.
+    fldisc.reference_trajectory : The reference solution of the closed loop.
+
     Examples
     --------
     >>> import numpy as np, fldisc as fd
@@ -212,7 +217,7 @@ def controller_for_reference(dsys, controller):
     >>> import fldisc as fd
     >>> from fldisc.simulation import controller_for_reference
     >>> ex = fd.examples.paper_example()
-    >>> law = controller_for_reference(ex.scheme(), fd.LinearLaw(ex.controller.gain))
+    >>> law = controller_for_reference(ex.scheme(), fd.LinearLaw(ex.controller.K))
     >>> law.linearization is ex.linearization
     True
     """

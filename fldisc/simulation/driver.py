@@ -402,7 +402,7 @@ def run_compiled(ctx: LoopContext, kernel, kind: str, fields: dict, X0, step, *,
     >>> scheme = ex.scheme("lifted forward")
     >>> ctx, X0, _ = open_run("demo", scheme, ex.x0, ex.controller, None, 0.1, "auto", ("auto",),
     ...                       "raise", 1e6, None, "all")
-    >>> fields = dict(steps=ctx.K, every=1, h=ctx.h, gain=ex.controller.gain, params=np.zeros(1))
+    >>> fields = dict(steps=ctx.K, every=1, h=ctx.h, gain=ex.controller.K, params=np.zeros(1))
     >>> X, U, failures = run_compiled(ctx, kernel_for(scheme, ex.linearization), "compiled", fields,
     ...                               X0, honest_step)
     >>> bool(np.allclose(X[0], fd.simulate(scheme, ex.x0, ex.controller, T=0.1, method="step").x))

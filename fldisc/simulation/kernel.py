@@ -362,7 +362,7 @@ class LoopLibrary:
         >>> kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
         >>> args = kernel.arguments("compiled", xc=np.array([ex.x0]), x_out=np.empty((1, 2, 5)),
         ...                         u_out=np.empty((1, 1, 2)), steps=10, every=10, h=0.01,
-        ...                         gain=ex.controller.gain, params=np.zeros(1), signs=np.ones((1, 1)),
+        ...                         gain=ex.controller.K, params=np.zeros(1), signs=np.ones((1, 1)),
         ...                         bounds=np.array([1e6]), stol=1e-10)
         >>> args.rows, args.steps, sorted(args.arrays)[:3]
         (1, 10, ['bounds', 'gain', 'kend'])
@@ -407,7 +407,7 @@ class LoopLibrary:
         >>> kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
         >>> far = np.array([[0.5, 0.2, 0.1, 0.2, 0.0]]) * 1e3       # beyond the divergence bound
         >>> args = kernel.arguments("compiled", xc=far, x_out=np.empty((1, 2, 5)), u_out=np.empty((1, 1, 2)),
-        ...                         steps=10, every=10, h=0.01, gain=ex.controller.gain, params=np.zeros(1),
+        ...                         steps=10, every=10, h=0.01, gain=ex.controller.K, params=np.zeros(1),
         ...                         signs=np.ones((1, 1)), bounds=np.array([10.0]), stol=1e-10)
         >>> kernel.run(args), [Status(s).name for s in args.arrays["status"]]
         (1, ['DIVERGED'])
@@ -473,7 +473,7 @@ class Kernel(LoopLibrary):
 
     >>> X, U = np.full((1, 101, 5), np.nan), np.full((1, 100, 2), np.nan)
     >>> args = kernel.arguments("compiled", xc=np.array([ex.x0]), x_out=X, u_out=U, steps=100,
-    ...                         every=1, h=0.01, gain=ex.controller.gain, params=np.zeros(1),
+    ...                         every=1, h=0.01, gain=ex.controller.K, params=np.zeros(1),
     ...                         signs=np.ones((1, 1)), bounds=np.array([1e6]), stol=1e-10)
     >>> kernel.run(args), args.arrays["kend"].tolist()
     (0, [100])
@@ -484,7 +484,7 @@ class Kernel(LoopLibrary):
     A wrong array is refused before C sees it:
 
     >>> kernel.arguments("compiled", xc=np.array([ex.x0]), x_out=X[:, :50], u_out=U, steps=100,
-    ...                  every=1, h=0.01, gain=ex.controller.gain, params=np.zeros(1),
+    ...                  every=1, h=0.01, gain=ex.controller.K, params=np.zeros(1),
     ...                  signs=np.ones((1, 1)), bounds=np.array([1e6]), stol=1e-10)
     Traceback (most recent call last):
     ...

@@ -318,7 +318,7 @@ def methods_for(dsys: DiscreteSystem, controller) -> tuple[str, ...]:
     >>> ex = fd.examples.paper_example()
     >>> methods_for(ex.scheme("lifted forward"), ex.controller)
     ('compiled', 'linear', 'step')
-    >>> methods_for(ex.scheme("lifted midpoint"), fd.LinearLaw(ex.controller.gain))
+    >>> methods_for(ex.scheme("lifted midpoint"), fd.LinearLaw(ex.controller.K))
     ('linear', 'step')
     >>> methods_for(ex.scheme("lifted midpoint"), ex.controller)
     ('step',)
@@ -390,6 +390,13 @@ def simulate(dsys: DiscreteSystem, x0, controller, h=None, T=None, *, method: st
         scheme under its own linear law).
     CompilationWarning
         When the generated C is not available (the message says why): "step" runs instead.
+
+    See Also
+    --------
+    fldisc.reference_trajectory : The reference solution of the closed loop.
+    fldisc.global_error : The error of a trajectory against a reference.
+    fldisc.simulation.digital_loop : The sampled-data loop: the scheme's controller on the plant.
+    fldisc.LinearLaw : The linear law v = Kz applied through a scheme's feedback.
 
     Examples
     --------
