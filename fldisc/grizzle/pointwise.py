@@ -55,6 +55,7 @@ import numpy as np
 from ..errors import UndecidedError
 from ..pointwise.arith import Arithmetic, ModPrime, OutsideDomain, Rationals, Reals
 from ..pointwise.jets import JetProgram, is_rational_program
+from ..pointwise.tracked import ModPrimeArrays
 from .problem import Problem
 
 #: Independent chains of random points per test.
@@ -79,7 +80,7 @@ class Programs:
 
 def choose_arithmetic(pb: Problem) -> Arithmetic:
     if pb.psi_is_identity and is_rational_program(list(pb.Q), pb.symbols):
-        return ModPrime()
+        return ModPrimeArrays()
     return Reals()
 
 
@@ -165,10 +166,8 @@ class Chain:
             for r, pr in enumerate(piv):
                 K[pr, c] = -top[r, c]
         dK = A.zeros(N, len(free), N)
-        for j in range(N):
-            block = Ainv @ (Q2[:, :, j] @ K)
-            for r, pr in enumerate(piv):
-                dK[pr, :, j] = -block[r, :]
+        block = Ainv @ (Q2.transpose(2, 0, 1) @ K)       # block[j] = A⁻¹ (∂_j DQ) K
+        dK[piv] = -block.transpose(1, 2, 0)
         # Δ_i = [∂_u, (V; 0)] with its derivative
         d = self.V.shape[1]
         Delta = A.zeros(N, m + d)
@@ -201,17 +200,16 @@ class Chain:
         C = Ws @ M
         # ∂W_s = D²Q[·, Δ_s] + DQ ∂Δ_s, using the structure of Δ (unit vectors ∂_u, then (V; 0))
         dWs = A.zeros(n, len(sel), N)
+        Q2x = Q2[:, :n, :].transpose(2, 0, 1)             # Q2x[j] = ∂_j of DQ's state block
         for k, c in enumerate(sel):
             if c < m:
                 dWs[:, k, :] = Q2[:, n + c, :]
                 continue
-            v, dv = self.V[:, c - m], self.dV[:, c - m, :]
-            for j in range(N):
-                col = Q2[:, :n, j] @ v
-                dWs[:, k, j] = col + Q1[:, :n] @ dv[:, j] if j < n else col
-        dC = A.zeros(n, len(R), N)
-        for j in range(N):
-            dC[:, :, j] = (dWs[:, :, j] - C @ dWs[R, :, j]) @ M
+            cols = (Q2x @ self.V[:, c - m]).T                # (∂_j DQ_x) v, for every j
+            dWs[:, k, :n] = cols[:, :n] + Q1[:, :n] @ self.dV[:, c - m, :]
+            dWs[:, k, n:] = cols[:, n:]
+        X = dWs.transpose(2, 0, 1)                           # X[j] = ∂_j W_s
+        dC = ((X - C @ X[:, R, :]) @ M).transpose(1, 2, 0)
         # the next point y (ψ(y) = Q(p)) and D_(i+1) there
         y, G, G2 = self._next_state(Q0)
         Rinv = A.zeros(N, n)
@@ -219,10 +217,8 @@ class Chain:
         Dsig = Rinv @ G
         Ginv = A.eye(n) if self.progs.identity else A.solve(G, A.eye(n))
         V = Ginv @ C
-        dV = A.zeros(n, len(R), n)
-        for j in range(n):
-            rhs = np.stack([dC[:, k, :] @ Dsig[:, j] - G2[:, :, j] @ V[:, k] for k in range(len(R))], axis=1)
-            dV[:, :, j] = Ginv @ rhs
+        rhs = dC @ Dsig - (G2.transpose(2, 0, 1) @ V).transpose(1, 2, 0)
+        dV = (Ginv @ rhs.transpose(2, 0, 1)).transpose(1, 2, 0)
         if isinstance(A, Reals) and (max(abs(e) for e in y) > self.MAX_COORD
                                      or max(abs(e) for e in dV.ravel()) > self.MAX_FIELD
                                      or max(abs(e) for e in V.ravel()) > self.MAX_FIELD):
@@ -235,37 +231,33 @@ class Chain:
     def _first_failing_bracket(self, S, dS, basis, m: int, d: int):
         """The first pair of basis fields (in order) whose bracket leaves span S, or None. The
         columns of S are m unit vectors ∂_u (zero derivative), d fields (V; 0) with x-derivatives
-        only, then the kernel fields; the products skip the structural zeros."""
+        only, then the kernel fields; the products skip the structural zeros. The brackets of
+        all pairs are formed at once, and tested in order."""
         A = self.A
         n = S.shape[0] - m
         B = S[:, basis]
-
-        def along(cb, ca):  # D(field cb)·(field ca)
-            if cb < m:
-                return None
-            if ca < m:
-                return dS[:, cb, n + ca]
-            if ca < m + d:
-                return dS[:, cb, :n] @ S[:n, ca]
-            return dS[:, cb, :] @ S[:, ca]
-
-        zero = A.zeros(S.shape[0])
         # the size of a bracket's terms at this step: a bracket below tol times it is rounding
         # noise (structurally zero derivatives are computed as tiny numbers, and so are their
         # products), a genuine one is far above it
         scale = (A.norm(dS.ravel()) * max(A.norm(S[:, c]) for c in range(S.shape[1]))
                  if isinstance(A, Reals) else None)
-        for a_pos in range(len(basis)):
-            for b_pos in range(a_pos + 1, len(basis)):
-                ca, cb = basis[a_pos], basis[b_pos]
-                t1, t2 = along(cb, ca), along(ca, cb)
-                t1 = zero if t1 is None else t1
-                t2 = zero if t2 is None else t2
-                br = t1 - t2
-                inside = A.in_span(B, br, scale=scale)
-                if not inside:
-                    return ca, cb, br
-        return None
+        pairs = [(basis[a], basis[b]) for a in range(len(basis)) for b in range(a + 1, len(basis))]
+        if not pairs:
+            return None
+        full = dS @ S                                        # full[:, cb, ca] = D(field cb)·(field ca)
+        states = dS[:, :, :n] @ S[:n, :]
+        zero = A.zeros(S.shape[0])
+
+        def along(cb, ca):  # D(field cb)·(field ca)
+            if cb < m:
+                return zero
+            if ca < m:
+                return dS[:, cb, n + ca]
+            return states[:, cb, ca] if ca < m + d else full[:, cb, ca]
+
+        brackets = np.stack([along(cb, ca) - along(ca, cb) for ca, cb in pairs], axis=1)
+        first = A.first_outside(B, brackets, scale=scale)
+        return None if first is None else (*pairs[first], brackets[:, first])
 
     def _next_state(self, Q0):
         """y with ψ(y) = Q0 (y = Q0 for the identity chart), with Dψ(y) and its derivative."""

@@ -59,7 +59,7 @@ class ModP:
         if isinstance(o, int):
             return o
         if isinstance(o, Fraction):
-            return o.numerator * _inverse(o.denominator)
+            return o.numerator * inverse_mod(o.denominator)
         return NotImplemented
 
     def __add__(self, o):
@@ -84,11 +84,11 @@ class ModP:
 
     def __truediv__(self, o):
         w = ModP._of(o)
-        return NotImplemented if w is NotImplemented else ModP(self.v * _inverse(w))
+        return NotImplemented if w is NotImplemented else ModP(self.v * inverse_mod(w))
 
     def __rtruediv__(self, o):
         w = ModP._of(o)
-        return NotImplemented if w is NotImplemented else ModP(w * _inverse(self.v))
+        return NotImplemented if w is NotImplemented else ModP(w * inverse_mod(self.v))
 
     def __neg__(self):
         return ModP(-self.v)
@@ -100,7 +100,7 @@ class ModP:
         if not isinstance(k, int):
             raise OutsideDomain(f"a non-integer power ({k}) has no meaning in the prime field")
         if k < 0:
-            return ModP(pow(_inverse(self.v), -k, PRIME))
+            return ModP(pow(inverse_mod(self.v), -k, PRIME))
         return ModP(pow(self.v, k, PRIME))
 
     def __eq__(self, o):
@@ -114,7 +114,27 @@ class ModP:
         return f"{self.v} (mod 2^61 - 1)"
 
 
-def _inverse(v: int) -> int:
+def inverse_mod(v: int) -> int:
+    """The inverse of ``v`` modulo :data:`PRIME`.
+
+    Parameters
+    ----------
+    v : int
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    OutsideDomain
+        When v ≡ 0.
+
+    Examples
+    --------
+    >>> inverse_mod(2) * 2 % PRIME
+    1
+    """
     v %= PRIME
     if v == 0:
         raise OutsideDomain("division by zero at this point")
@@ -174,11 +194,11 @@ class TrackedModP(ModP):
         if got is None:
             return NotImplemented
         w, d = got
-        return TrackedModP(self.v * _inverse(w), 0 if self.v == 0 and self.d == 0 else d)
+        return TrackedModP(self.v * inverse_mod(w), 0 if self.v == 0 and self.d == 0 else d)
 
     def __rtruediv__(self, o):
         got = self._other(o)
-        return NotImplemented if got is None else TrackedModP(got[0] * _inverse(self.v), got[1])
+        return NotImplemented if got is None else TrackedModP(got[0] * inverse_mod(self.v), got[1])
 
     def __neg__(self):
         return TrackedModP(-self.v, self.d)
@@ -186,7 +206,7 @@ class TrackedModP(ModP):
     def __pow__(self, k):
         if not isinstance(k, int):
             raise OutsideDomain(f"a non-integer power ({k}) has no meaning in the prime field")
-        v = pow(_inverse(self.v), -k, PRIME) if k < 0 else pow(self.v, k, PRIME)
+        v = pow(inverse_mod(self.v), -k, PRIME) if k < 0 else pow(self.v, k, PRIME)
         return TrackedModP(v, abs(k) * self.d)
 
     __hash__ = ModP.__hash__
@@ -272,6 +292,14 @@ class Arithmetic:
             return all(self.is_zero(e) for e in v)
         return len(self.independent_columns(np.column_stack([basis, v]))) == basis.shape[1]
 
+    def first_outside(self, basis: np.ndarray, V: np.ndarray, scale=None) -> int | None:
+        """The first column of V (in order) that is not in the span of the columns of ``basis``,
+        or None: :meth:`in_span` column by column, stopping at the first one outside."""
+        for c in range(V.shape[1]):
+            if not self.in_span(basis, V[:, c], scale=scale):
+                return c
+        return None
+
     def solve(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """A⁻¹B for a square invertible A (Gauss–Jordan; partial pivoting for floats)."""
         n = A.shape[0]
@@ -315,7 +343,7 @@ class ModPrime(Arithmetic):
 
     def number(self, q):
         if isinstance(q, Fraction):
-            return TrackedModP(q.numerator * _inverse(q.denominator))
+            return TrackedModP(q.numerator * inverse_mod(q.denominator))
         return TrackedModP(int(q))
 
     def random(self, rng: random.Random, positive: bool = False):
