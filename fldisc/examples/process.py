@@ -139,7 +139,9 @@ def curved_chain(n: int = 4) -> Example:
     """An integrator chain ζ̇ᵢ = ζᵢ₊₁, ζ̇ₙ = u seen in curved coordinates named z1 … zn (the names
     fldisc gives linear coordinates): ζ = Φ(z) = (z₁, z₂ + z₁², …, zₙ + zₙ₋₁²), i.e.
     ż = DΦ⁻¹(AΦ(z) + Bu). Output z₁, relative degree n; DΦ is unit lower triangular, so the
-    singular set is empty and Φ⁻¹ is polynomial.
+    singular set is empty and Φ⁻¹ is polynomial. The closed-loop poles are spaced by
+    min(1/4, 3/(4(n − 1))) from −1, so that they stay in [−1, −1.75] and the closed loop's
+    transient in z stays small for long chains.
 
     Parameters
     ----------
@@ -175,8 +177,12 @@ def curved_chain(n: int = 4) -> Example:
         f.append(sp.expand(fi))
     g = [[0]] * (n - 1) + [[1]]
     plant = ControlAffineSystem(x=list(z), f=f, g=g, u=[u], name=f"curved chain (n = {n})")
+    # the poles lie in [-1, -1.75]: the output's k-th derivative scales like |pole|^k and the
+    # curved coordinates square the chain's states, so a wider spread (-1 - 0.25 i) makes the
+    # closed loop's own transient exceed 10^6 from n = 14 on
+    spacing = min(0.25, 0.75 / (n - 1))
     return make_example(plant, (z[0],), [0.2] + [0.0] * (n - 1), name=f"curved chain (n = {n})",
-                        h=0.01, T=5.0, poles=[-1.0 - 0.25 * i for i in range(n)], reference="isidori1995",
+                        h=0.01, T=5.0, poles=[-1.0 - spacing * i for i in range(n)], reference="isidori1995",
                         description=f"an integrator chain of length {n} in curved coordinates named z1..z{n}")
 
 
