@@ -23,10 +23,12 @@ from __future__ import annotations
 import itertools
 from fractions import Fraction
 
+import numpy as np
 import sympy as sp
 
 from ..errors import InvalidInputError
-from .arith import Arithmetic, OutsideDomain
+from .arith import PRIME, Arithmetic, OutsideDomain, inverse_mod
+from .tracked import ModPrimeArrays, TrackedArray
 
 
 def is_rational_program(exprs, symbols) -> bool:
@@ -240,6 +242,97 @@ class _Emitter:
         return self.tmp(f"{name}({a})")
 
 
+class _Untracked(ValueError):
+    """A line the tracked translation does not carry (it is then run on numbers)."""
+
+
+def _factor(token: str) -> tuple[str, bool]:
+    """(height code, whether it is the constant zero for certain) of a name or an int literal;
+    a name's constant-zero test is in the height code of the product."""
+    if token.isidentifier():
+        return token, False
+    try:
+        value = int(token.strip("()"))
+    except ValueError:
+        raise _Untracked(token) from None
+    return "", value % PRIME == 0
+
+
+def _tracked_height(code: str) -> str:
+    """The height code of one generated expression — a sum of products of names and int
+    literals, or a name to an int power — by the rules of
+    :class:`~fldisc.pointwise.arith.TrackedModP`: a sum adds heights, a product adds them
+    unless a factor is the constant zero (then 0), a k-th power multiplies by |k|."""
+    if "**" in code:
+        base, k = code.split("**")
+        if not base.isidentifier():
+            raise _Untracked(code)
+        return f"{abs(int(k.strip('()')))}*h_{base}"
+    terms = []
+    for term in code.split(" + "):
+        names, zero = [], False
+        for token in term.split("*"):
+            name, z = _factor(token)
+            zero |= z
+            if name:
+                names.append(name)
+        if zero or not names:
+            continue
+        if len(names) == 1:
+            terms.append(f"h_{names[0]}")
+        else:
+            terms.append(f"_m({', '.join(f'{a}, h_{a}' for a in names)})")
+    return " + ".join(terms) or "0"
+
+
+def _product_height(*pairs) -> int:
+    """The height of a product of (residue, height) pairs: 0 when a factor is the constant
+    zero, else the sum of the heights."""
+    total = 0
+    for k in range(0, len(pairs), 2):
+        if pairs[k] == 0 == pairs[k + 1]:
+            return 0
+        total += pairs[k + 1]
+    return total
+
+
+def _tracked_source(name: str, n: int, params: int, lines, rows, order: int, constants) -> str:
+    """The straight-line code of a :class:`JetProgram` on residues and heights: each value t is
+    a reduced int with its height h_t, and the function returns three TrackedArray parts."""
+    def expr(code: str):
+        if "**" in code:  # a power of a name: negative ones through the inverse (OutsideDomain at 0)
+            base, k = code.split("**")
+            k = int(k.strip("()"))
+            value = f"pow(_inv({base}), {-k}, _P)" if k < 0 else f"pow({base}, {k}, _P)"
+            return value, _tracked_height(code)
+        return f"({code}) % _P", _tracked_height(code)
+
+    head = [f"def {name}_jet(X, P):"]
+    for prefix, count, src in (("X", n, "X"), ("P", params, "P")):
+        if count:
+            names = ", ".join(f"{prefix}{j}" for j in range(count)) + ("," if count == 1 else "")
+            hnames = ", ".join(f"h_{prefix}{j}" for j in range(count)) + ("," if count == 1 else "")
+            head += [f"    {names} = [e.v for e in {src}]", f"    {hnames} = [e.d for e in {src}]"]
+    head += [f"    h_{key} = 0" for key in constants] + ["    h__Z = 0"]
+    body = []
+    for line in lines:
+        target, code = line.split(" = ", 1)
+        v, h = expr(code)
+        body += [f"    {target} = {v}", f"    h_{target} = {h}"]
+
+    def table(entries):
+        pairs = [expr(e) for e in entries]
+        return "[" + ", ".join(p[0] for p in pairs) + "]", "[" + ", ".join(p[1] for p in pairs) + "]"
+
+    parts = [table([r[0] for r in rows])]
+    if order >= 1:
+        parts.append(table([e for r in rows for e in r[1]]))
+    if order >= 2:
+        parts.append(table([e for r in rows for row in r[2] for e in row]))
+    ret = ", ".join(f"({v}, {h})" for v, h in parts)
+    return "\n".join(head + body + [f"    return [{ret}]"])
+
+
 class JetProgram:
     """The value (order 0), Jacobian (order ≥ 1) and Hessian (order 2) of ``exprs`` with respect
     to ``coords``, compiled for one arithmetic; parameters are numbers passed at each call.
@@ -312,12 +405,23 @@ class JetProgram:
                + "]") if order >= 2 else "None"
         tail = [f"    return {vals}, {jac}, {hes}"]
         self.source = "\n".join(head + body + tail)
+        self.tracked = False
+        if isinstance(arithmetic, ModPrimeArrays):
+            try:
+                self.source = _tracked_source(name, n, len(self.params), em.lines, rows, order, em.constants)
+                self.tracked = True
+            except _Untracked:
+                pass
         namespace = {"_Z": arithmetic.number(0)}
+        if self.tracked:
+            namespace.update(_Z=0, _P=PRIME, _inv=inverse_mod, _m=_product_height)
         for key, spec in em.constants.items():
             if spec[0] == "q":
                 namespace[key] = arithmetic.number(Fraction(spec[1], spec[2]))
             else:
                 namespace[key] = arithmetic.float_constant(spec[1])
+            if self.tracked:
+                namespace[key] = namespace[key].v
         funcs = arithmetic.functions()
         for f in em.funcs:
             if f not in funcs:
@@ -331,6 +435,8 @@ class JetProgram:
 
     def __call__(self, cvals, pvals):
         A = self.arithmetic
+        if self.tracked:
+            return self._call_tracked(cvals, pvals)
         try:
             vals, J, H = self._fun(list(cvals), list(pvals))
         except (ZeroDivisionError, ValueError, TypeError, OverflowError) as exc:
@@ -343,3 +449,16 @@ class JetProgram:
         if H is not None:
             H = [[[A.check(v) for v in row] for row in M] for M in H]
         return vals, J, H
+
+    def _call_tracked(self, cvals, pvals):
+        """(values, J, H) as TrackedArrays, from the code on residues and heights."""
+        A = self.arithmetic
+        try:
+            parts = self._fun([A.check(v) for v in cvals], [A.check(v) for v in pvals])
+        except ZeroDivisionError as exc:  # pragma: no cover - _inv raises OutsideDomain
+            raise OutsideDomain(f"not defined at this point ({exc})") from None
+        n, m = len(self.coords), self.size
+        shapes = [(m,), (m, n), (m, n, n)]
+        out = [TrackedArray(np.array(v, dtype=object).reshape(shape), np.array(h, dtype=object).reshape(shape))
+               for (v, h), shape in zip(parts, shapes)]
+        return tuple(out + [None] * (3 - len(out)))
