@@ -20,7 +20,8 @@ import sympy as sp
 from ._frozen import Frozen
 from ._sym import (GENERIC_POINTS, as_count, as_matrix, as_point, as_symbols, exact_bracket_closure,
                    generic_rank, rank_at)
-from .errors import DimensionError, NotSympyError
+from .errors import DimensionError, InvalidInputError, NotSympyError
+from .pointwise import generic as pointwise_generic
 from .verdict import Verdict
 
 
@@ -257,6 +258,13 @@ class Distribution(Frozen):
         Further symbols in the fields, sampled like coordinates.
     near : dict or sequence of numbers, optional
         An operating point ({symbol: value}, or n values for x).
+    method : {"pointwise", "symbolic"}, optional
+        How generic ranks (and so membership and involutivity) are decided: "pointwise"
+        (default) evaluates the compiled entries at random points, exactly in the prime field of
+        p = 2⁶¹ − 1 when they are rational functions with rational coefficients (a rank found
+        there is short of the generic one only if a nonzero minor of degree D vanishes at both
+        points: probability at most (D/p)²), else in 60-digit floating point (no probability
+        bound); "symbolic" substitutes random rational points in sympy.
 
     Attributes
     ----------
@@ -264,6 +272,8 @@ class Distribution(Frozen):
     x, params : tuple of sympy Symbol
     near : dict or None
         The operating point as {symbol: exact number}.
+    method : str
+        "pointwise" or "symbolic".
     matrix : sympy Matrix
         The n×k matrix of the fields.
 
@@ -292,7 +302,7 @@ class Distribution(Frozen):
     """
 
     def __init__(self, fields: Sequence, x: Sequence[sp.Symbol], params: Sequence[sp.Symbol] = (),
-                 near=None):
+                 near=None, method: str = "pointwise"):
         self.x = as_symbols(x, "x (coordinates)", "Distribution")
         self.params = as_symbols(params, "params", "Distribution")
         self.fields = tuple(sp.ImmutableMatrix(_column(v, owner="Distribution")) for v in fields)
@@ -302,10 +312,13 @@ class Distribution(Frozen):
         if near is not None and not isinstance(near, dict):
             near = as_point(self.x, near, "near", "Distribution")
         self.near = None if near is None else dict(near)
+        if method not in ("pointwise", "symbolic"):
+            raise InvalidInputError(f"Distribution: method must be 'pointwise' or 'symbolic', got {method!r}")
+        self.method = method
         self._freeze()
 
     def _like(self, fields) -> "Distribution":
-        return Distribution(fields, self.x, self.params, self.near)
+        return Distribution(fields, self.x, self.params, self.near, self.method)
 
     @property
     def matrix(self) -> sp.Matrix:
@@ -319,7 +332,9 @@ class Distribution(Frozen):
         return self.x + self.params
 
     def _generic_rank(self, mat) -> int:
-        return generic_rank(mat, self._symbols, near=self.near, what="a distribution")
+        if self.method == "symbolic":
+            return generic_rank(mat, self._symbols, near=self.near, what="a distribution")
+        return pointwise_generic.generic_rank(mat, self._symbols, near=self.near, what="a distribution")
 
     @cached_property
     def _rank(self) -> int:
@@ -331,8 +346,10 @@ class Distribution(Frozen):
         Returns
         -------
         int
-            The largest rank at three reproducible random rational points where every entry is
-            real and finite (exact for rational entries, 40-digit SVD otherwise).
+            The largest rank at reproducible random points where every entry is real and finite
+            (see ``method``: two points in the prime field or in 60-digit floating point; with
+            "symbolic", three rational points, exact for rational entries, 40-digit SVD
+            otherwise).
 
         Raises
         ------
@@ -482,7 +499,7 @@ class Distribution(Frozen):
             raise DimensionError("Distribution: cannot add distributions on different coordinates")
         params = self.params + tuple(p for p in other.params if p not in self.params)
         near = self.near if self.near is not None else other.near
-        return Distribution(self.fields + other.fields, self.x, params, near)
+        return Distribution(self.fields + other.fields, self.x, params, near, self.method)
 
     def is_involutive(self, symbolic: bool = False) -> Verdict:
         """Whether every bracket of spanning fields lies in the distribution.
@@ -521,7 +538,8 @@ class Distribution(Frozen):
         """
         base = self.basis()
         r = len(base.fields)
-        how = f"generic rank, {GENERIC_POINTS} random rational points"
+        how = (f"generic rank, {GENERIC_POINTS} random rational points" if self.method == "symbolic" else
+               f"generic rank, {pointwise_generic.POINTS} random points, compiled evaluation")
         exact = exact_bracket_closure(base.fields, self.x) if symbolic and r > 1 else None
         if exact is not None:
             how += "; confirmed exactly over the rational functions"

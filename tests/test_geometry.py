@@ -284,3 +284,37 @@ def test_involutivity_against_a_determinant(data):
         assert isinstance(wit, BracketWitness)
         assert (wit.a, wit.b) == (sp.ImmutableMatrix(a), sp.ImmutableMatrix(b))
         assert zero(wit.bracket - fd.lie_bracket(a, b, X3))
+
+
+def _distributions():
+    """The G_i of gallery systems (one with a parameter, one with angles, one named like fldisc's
+    own symbols) and random polynomial fields."""
+    x1, x2, b = sp.symbols("x1 x2 b", real=True)
+    h, v1, z1 = sp.symbols("h v1 z1", real=True)
+    systems = [fd.examples.paper_example().system, fd.examples.unicycle().system,
+               fd.examples.cart_pole().system, fd.examples.curved_chain(4).system,
+               fd.ControlAffineSystem([x1, x2], [b * x2 + x1**2, 0], [[0], [1]], [sp.Symbol("u")], params=[b]),
+               fd.ControlAffineSystem([h, z1, v1], [z1 + h**2, v1, 0], [[0], [0], [1]], [sp.Symbol("w")])]
+    out = []
+    for s in systems:
+        fields = [s.g[:, k] for k in range(s.g.cols)]
+        for _ in range(len(s.x) - 1):
+            out.append((list(fields), s.x, s.params))
+            fields = fields + [fd.lie_bracket(s.f, v, s.x, simplify=False) for v in fields[-s.g.cols:]]
+    return out
+
+
+@pytest.mark.parametrize("fields, x, params", _distributions())
+def test_pointwise_ranks_agree_with_the_symbolic_path(fields, x, params):
+    fast = fd.Distribution(fields, x, params)
+    slow = fd.Distribution(fields, x, params, method="symbolic")
+    assert fast.rank() == slow.rank() and fast.basis_indices() == slow.basis_indices()
+    assert bool(fast.is_involutive()) == bool(slow.is_involutive())
+    probe = fd.lie_bracket(fields[0], fields[-1], x, simplify=False)
+    assert fast.contains(probe) == slow.contains(probe)
+    assert fast.contains(fields[0] * 3) and slow.contains(fields[0] * 3)
+
+
+def test_unknown_rank_method_is_rejected():
+    with pytest.raises(fd.errors.InvalidInputError, match="method"):
+        fd.Distribution([[1, 0]], sp.symbols("x1 x2"), method="fast")

@@ -76,7 +76,7 @@ def kernel_distribution(dsys) -> Distribution:
     Q, _ = chart_form(dsys, "kernel_distribution")
     coords = tuple(dsys.x) + tuple(dsys.u)
     params = (dsys.h,) + tuple(dsys.params)
-    return Distribution(_kernel_fields(Q, dsys.x, dsys.u, coords + params), coords, params)
+    return Distribution(_kernel_fields(Q, dsys.x, dsys.u, coords + params), coords, params, method="symbolic")
 
 
 def _canonical_columns(P: sp.Matrix, symbols) -> list[sp.Matrix]:
@@ -102,7 +102,8 @@ class SymbolicTrack:
     def K(self) -> Distribution:
         if self._K is None:
             pb = self.problem
-            self._K = Distribution(_kernel_fields(pb.Q, pb.x, pb.u, pb.symbols), pb.coords, pb.generic)
+            self._K = Distribution(_kernel_fields(pb.Q, pb.x, pb.u, pb.symbols), pb.coords, pb.generic,
+                                   method="symbolic")
         return self._K
 
     def labels(self, i: int) -> tuple:
@@ -114,7 +115,7 @@ class SymbolicTrack:
         n, m = pb.n, pb.m
         d0 = [sp.Matrix.vstack(sp.zeros(n, 1), sp.eye(m)[:, j]) for j in range(m)]
         lifted = [sp.Matrix.vstack(sp.Matrix(d), sp.zeros(m, 1)) for d in self.fields(i)]
-        return Distribution(d0 + lifted, pb.coords, pb.generic)
+        return Distribution(d0 + lifted, pb.coords, pb.generic, method="symbolic")
 
     def fields(self, i: int) -> tuple:
         """The fields of D_i (D_0 = 0), pushing Δ_(i−1) forward when not yet done."""

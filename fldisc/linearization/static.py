@@ -188,7 +188,7 @@ def _symbolic(system, f, g, pp, point, budget) -> Verdict:
         if i > 0:
             last = [sp.ImmutableMatrix(ad(f, gk, x)) for gk in last]
             fields += last
-        G = Distribution(fields, x, generic, near=near)
+        G = Distribution(fields, x, generic, near=near, method="symbolic")  # the reference path
         rank = G.rank()
         step = {"i": i, "fields": tuple(fields), "rank": rank}
         steps.append(step)
