@@ -195,7 +195,7 @@ def _symbolic(system, f, g, given_params, point, budget) -> Verdict:
         if i > 0:
             last = [sp.ImmutableMatrix(ad(f, gk, x)) for gk in last]
             fields += last
-        G = Distribution(fields, x, generic, near=near)
+        G = Distribution(fields, x, generic, near=near, method="symbolic")  # the reference path
         rank = G.rank()
         if point is not None:
             at_point = G.matrix.xreplace(point)
