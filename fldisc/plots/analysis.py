@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import sympy as sp
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import NullFormatter
@@ -28,8 +29,6 @@ def sign_regions_plot(expr, xrange, yrange, fixed=None, points=None, title: str 
     ``xrange`` and ``yrange`` are (symbol, low, high); ``fixed`` maps the other symbols of
     ``expr`` to values; ``points`` maps a legend label to an (x, y) pair to mark.
     """
-    import sympy as sp
-
     (xs, x0, x1), (ys, y0, y1) = xrange, yrange
     expr = sp.sympify(expr).subs(fixed or {})
     if expr.free_symbols - {xs, ys}:

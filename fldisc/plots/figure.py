@@ -58,15 +58,66 @@ def color(k: int) -> str:
     return PALETTE[k % len(PALETTE)]
 
 
-def _state_color(i: int) -> str:
+def state_color(i: int) -> str:
+    """The colour of the i-th state component: :data:`STATE_COLORS`, then :func:`color`.
+
+    Parameters
+    ----------
+    i : int
+        The component's index, from 0.
+
+    Returns
+    -------
+    str
+        A hex colour.
+
+    Examples
+    --------
+    >>> state_color(0) == STATE_COLORS[0], state_color(len(STATE_COLORS)) == color(len(STATE_COLORS))
+    (True, True)
+    """
     return STATE_COLORS[i] if i < len(STATE_COLORS) else color(i)
 
 
-def _control_color(i: int) -> str:
+def control_color(i: int) -> str:
+    """The colour of the i-th control component, cycling through :data:`CONTROL_COLORS`.
+
+    Parameters
+    ----------
+    i : int
+        The component's index, from 0.
+
+    Returns
+    -------
+    str
+        A hex colour, none of the first two :data:`STATE_COLORS`.
+
+    Examples
+    --------
+    >>> control_color(0) == control_color(len(CONTROL_COLORS)) == CONTROL_COLORS[0]
+    True
+    """
     return CONTROL_COLORS[i % len(CONTROL_COLORS)]
 
 
-def _state_style(i: int):
+def line_style(i: int):
+    """The line style of the i-th line of a group, cycling through :data:`LINE_STYLES`.
+
+    Parameters
+    ----------
+    i : int
+        The line's index, from 0.
+
+    Returns
+    -------
+    str or tuple
+        A matplotlib line style.
+
+    Examples
+    --------
+    >>> line_style(0), line_style(1), line_style(len(LINE_STYLES))
+    ('-', '--', '-')
+    """
     return LINE_STYLES[i % len(LINE_STYLES)]
 
 

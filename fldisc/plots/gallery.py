@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .figure import COLUMN_WIDTH, BookFigure, _state_color, color, legend
+from .figure import COLUMN_WIDTH, BookFigure, color, legend, state_color
 
 
 # The gallery: one figure per system (book/07_gallery)
@@ -103,7 +103,7 @@ def comparison_plot(outputs: Mapping, errors: Mapping, output_labels, ylabel: st
     for j, (run, (t, Y)) in enumerate(outputs.items()):
         Y = np.asarray(Y, float).reshape(len(t), -1)
         for i in range(Y.shape[1]):
-            style = _run_style(j, _state_color(i))
+            style = _run_style(j, state_color(i))
             if j == 0:  # the reference: thin, black, on top of the runs it is compared with
                 style.update(color="0.15", zorder=3)
             left.plot(t, Y[:, i], label=f"{output_labels[i]}, {run}" if j > 0 else None, **style)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-
-
+import sympy as sp
 
 
 # Long formulas for the text column
@@ -101,8 +100,6 @@ def math_lines(lhs: str, expr, width: float = 48, order: str | None = None, alig
     >>> print(math_lines("y", sum(x**k for k in range(12)), width=20))
     \\begin{aligned}y &= x^{11} + x^{10} + x^{9} + x^{8} + x^{7} \\\\ &\\quad + x^{6} + x^{5} + x^{4} + x^{3} + x^{2} \\\\ &\\quad + x + 1\\end{aligned}
     """
-    import sympy as sp
-
     expr = sp.sympify(expr)
     whole = sp.latex(expr, order=order)
     first = f"{lhs} &= " if lhs else "&"

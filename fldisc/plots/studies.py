@@ -5,9 +5,12 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Patch
 from matplotlib.ticker import NullFormatter
 
 from ..errors import InvalidInputError
+from ..simulation import OUTCOMES
 from .figure import COLUMN_WIDTH, MIN_FONT_SIZE, BookFigure, color, legend
 
 
@@ -92,11 +95,6 @@ def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) 
     >>> len(fig.axes), bool(fig.get_size_inches()[0] <= COLUMN_WIDTH)
     (2, True)
     """
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
-
-    from ..simulation import OUTCOMES
-
     rows = dict(rows)
     nrow, ncol = len(rows), max(len(v) for v in rows.values())
     fig = BookFigure(figsize=(COLUMN_WIDTH, 1.2 * nrow + 1.1), layout="constrained")

@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import io
+import textwrap
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import sympy as sp
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, NullLocator
+from PIL import Image
 
-from .figure import (COLUMN_WIDTH, ERROR_COLOR, MIN_FONT_SIZE, BookFigure, _control_color, _state_color,
-                     _state_style, color, legend)
+from .figure import (COLUMN_WIDTH, ERROR_COLOR, MIN_FONT_SIZE, BookFigure, color, control_color, legend, line_style,
+                     state_color)
 
 
 # Trajectories (paper: fig:state_ex1, fig:control_ex1, fig:error_ex1), small multiples over h,
@@ -17,8 +22,6 @@ from .figure import (COLUMN_WIDTH, ERROR_COLOR, MIN_FONT_SIZE, BookFigure, _cont
 
 def symbol_labels(names) -> list[str]:
     """``'$x_{1}$'``-style labels for sympy symbols or names."""
-    import sympy as sp
-
     out = []
     for s in names:
         sym = s if isinstance(s, sp.Basic) else sp.Symbol(str(s))
@@ -34,7 +37,7 @@ def _state_labels(traj, labels):
 
 def _draw_states(ax, traj, labels=None, lw=1.4):
     for i, lab in enumerate(_state_labels(traj, labels)):
-        ax.plot(traj.t, traj.x[:, i], lw=lw, label=lab, color=_state_color(i), ls=_state_style(i))
+        ax.plot(traj.t, traj.x[:, i], lw=lw, label=lab, color=state_color(i), ls=line_style(i))
     ax.set_xlabel("$t$ [s]")
     ax.grid(True, alpha=0.3)
 
@@ -42,8 +45,8 @@ def _draw_states(ax, traj, labels=None, lw=1.4):
 def _draw_controls(ax, traj, labels=None, lw=1.4):
     labels = labels or [f"$\\mu_{{{i + 1}}}$" for i in range(traj.u.shape[-1])]
     for i, lab in enumerate(labels):
-        ax.step(traj.t[:-1], traj.u[:, i], where="post", lw=lw, label=lab, color=_control_color(i),
-                ls=_state_style(i))
+        ax.step(traj.t[:-1], traj.u[:, i], where="post", lw=lw, label=lab, color=control_color(i),
+                ls=line_style(i))
     ax.set_xlabel("$t$ [s]")
     ax.grid(True, alpha=0.3)
 
@@ -53,7 +56,7 @@ def _draw_errors(ax, errors: Mapping, lw=1.4, styles=None):
     for j, (label, (t, e)) in enumerate(errors.items()):
         t, e = np.asarray(t, float), np.asarray(e, float)
         keep = e > 0
-        ax.semilogy(t[keep], e[keep], lw=lw, label=label, **{"color": color(j), "ls": _state_style(j), **styles.get(label, {})})
+        ax.semilogy(t[keep], e[keep], lw=lw, label=label, **{"color": color(j), "ls": line_style(j), **styles.get(label, {})})
     ax.set_xlabel("$t$ [s]")
     ax.grid(True, which="major", alpha=0.3)
 
@@ -167,8 +170,6 @@ def small_multiples(runs: Sequence[Mapping], labels=None, control_labels=None, t
 
 def _message_row(row_axes, text: str):
     """A run that could not be drawn: its three panels give way to one sentence across the row."""
-    import textwrap
-
     for ax in row_axes:
         ax.set_axis_off()
     note = row_axes[1].text(0.5, 0.5, textwrap.fill(text, 90), ha="center", va="center", fontsize=MIN_FONT_SIZE,
@@ -184,18 +185,15 @@ def explorer_figure(labels=None, control_labels=None, n: int = 5, m: int = 2) ->
     A redraw must be cheap: the lines and the title are animated artists drawn over a cached
     background (axes, ticks, legends), and the axis limits are rounded outward to tick values and
     kept while the data fit them well, so most slider moves only redraw the lines."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, NullLocator
-
     fig = BookFigure(figsize=(10.5, 3.0), dpi=72)
     FigureCanvasAgg(fig)
     fig.subplots_adjust(left=0.055, right=0.99, bottom=0.15, top=0.80, wspace=0.27)
     a, b, c = fig.subplots(1, 3)
     labels = labels or [f"ξ{i + 1}" for i in range(n)]
     control_labels = control_labels or [f"μ{i + 1}" for i in range(m)]
-    states = [a.plot([], [], lw=1.1, color=_state_color(i), label=lab, animated=True)[0]
+    states = [a.plot([], [], lw=1.1, color=state_color(i), label=lab, animated=True)[0]
               for i, lab in enumerate(labels)]
-    controls = [b.plot([], [], lw=1.1, color=_control_color(i), drawstyle="steps-post", label=lab, animated=True)[0]
+    controls = [b.plot([], [], lw=1.1, color=control_color(i), drawstyle="steps-post", label=lab, animated=True)[0]
                 for i, lab in enumerate(control_labels)]
     (err,) = c.semilogy([1.0], [1.0], lw=1.1, color=ERROR_COLOR, animated=True)
     c.yaxis.set_major_locator(LogLocator(numticks=7))
@@ -219,8 +217,6 @@ def explorer_figure(labels=None, control_labels=None, n: int = 5, m: int = 2) ->
 
 
 def _nice_limits(lo: float, hi: float, log: bool = False) -> tuple[float, float]:
-    from matplotlib.ticker import MaxNLocator
-
     if not (np.isfinite(lo) and np.isfinite(hi)):
         return (1e-8, 1.0) if log else (-1.0, 1.0)
     if log:
@@ -284,8 +280,6 @@ def draw_explorer(fig, traj, error, title: str = "") -> BookFigure:
 
 def explorer_png(fig) -> bytes:
     """The explorer figure's current canvas (as drawn by :func:`draw_explorer`) as PNG bytes."""
-    from PIL import Image
-
     buf = io.BytesIO()
     w, h = fig.canvas.get_width_height()
     Image.frombuffer("RGBA", (w, h), fig.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).save(
