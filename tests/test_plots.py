@@ -184,20 +184,46 @@ def _texts_under_legends(fig) -> list[str]:
             and any(t.get_window_extent(renderer).overlaps(b) for b in boxes)]
 
 
+def _panels_under_legends(fig) -> list[int]:
+    """The panels of ``fig`` that one of its legends reaches into."""
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    legends = fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    boxes = [lg.get_window_extent(renderer) for lg in legends]
+    return [k for k, ax in enumerate(fig.axes) if any(ax.get_window_extent(renderer).overlaps(b) for b in boxes)]
+
+
 def test_no_legend_covers_a_title_a_tick_label_or_a_reference_label(paper, runs):
     x1, x2, x3, x4, w = paper.extended.x
     hs = np.array([0.2, 0.1, 0.05, 0.02, 0.01, 0.005])
     long = "a label as long as the title of a figure in the book"
     t = runs[0]["lifted"].t
     Y = np.column_stack([0.5 * np.exp(-t), -0.5 * np.exp(-t)])
+    plant = {label: (hs[-len(e):], e) for label, e in PLANT_ERRORS.items()}
+    first, second = list(plant.items())[:3], list(plant.items())[3:]
     figures = {
         "sign regions": fd.plots.sign_regions_plot(
             paper.linearization.singular_set[0], (x3, -3, 3), (w, -10, 15), fixed={x4: 0.2},
             points={"a point": (0.1, 0.0), "the example's initial state": (-1.0, 5.5)}, title=long),
-        "order": plots.order_plot({label: (hs[-len(e):], e) for label, e in PLANT_ERRORS.items()}, ref_slopes=(1,)),
+        "order": plots.order_plot(plant, ref_slopes=(1,)),
+        "order, two panels": plots.order_plot({"order one": dict(first), "order two": dict(second)}),
+        "order, a curve in both panels": plots.order_plot({"left": plant, "right": dict(second)}, ref_slopes=(1,)),
         "comparison": plots.comparison_plot({"continuous loop": (t, Y), "lifted forward": (t, Y), "euler": (t, Y)},
                                             {"lifted forward": (t, 1e-3 + t), "euler": (t, 1e-3 + t)},
                                             ["$q_1$", "$q_2$"]),
     }
     covered = {name: _texts_under_legends(fig) for name, fig in figures.items()}
     assert not any(covered.values()), covered
+    # the legend of an order plot, of one panel or of several, is below them: it covers no curve
+    inside = {name: _panels_under_legends(fig) for name, fig in figures.items() if name.startswith("order")}
+    assert not any(inside.values()), inside
+
+
+def test_a_shared_order_legend_names_each_curve_once_with_its_slope_in_every_panel():
+    hs = np.array([0.1, 0.05, 0.025, 0.0125])
+    fig = plots.order_plot({"A": {"a": (hs, hs ** 2), "b": (hs, hs ** 3)}, "B": {"a": (hs, 5 * hs ** 3)}})
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    (shared,) = fig.legends
+    assert [t.get_text() for t in shared.get_texts()] == ["a: slopes 2.00, 3.00", "b: slope 3.00"]
+    colors = {ax.get_title(): {ln.get_label(): ln.get_color() for ln in ax.get_lines()} for ax in fig.axes}
+    assert colors["A"]["a: slopes 2.00, 3.00"] == colors["B"]["a: slopes 2.00, 3.00"]

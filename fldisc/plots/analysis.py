@@ -52,14 +52,15 @@ def sign_regions_plot(expr, xrange, yrange, fixed=None, points=None, title: str 
     return fig
 
 
-def _panel(ax, results: Mapping, ref_slopes: Sequence[float], colors: dict) -> None:
+def _panel(ax, results: Mapping, ref_slopes: Sequence[float], colors: dict) -> dict:
+    """One log–log panel of ``order_plot``; returns its fitted slopes, label → slope."""
     fitted = {}
     for label, (hs, errors) in results.items():
         hs, errors = np.asarray(hs, float), np.asarray(errors, float)
-        fitted[label] = slope = observed_order(errors, hs)
+        fitted[label] = observed_order(errors, hs)
         k = colors.setdefault(label, len(colors))
         ax.loglog(hs, errors, color=color(k), marker="os^vDP"[k % 6], ls=LINE_STYLES[k % len(LINE_STYLES)], ms=4,
-                  label=f"{label}: slope {slope:.2f}")
+                  label=label)
     # A reference line h^p runs parallel to the curve whose slope is nearest p, a factor 3 above it
     # (and is left out of a panel where no curve has a slope within 1/2 of p).
     for p in ref_slopes:
@@ -77,18 +78,50 @@ def _panel(ax, results: Mapping, ref_slopes: Sequence[float], colors: dict) -> N
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("step size $h$")
     ax.grid(True, which="major", alpha=0.3)
+    return fitted
+
+
+def _slope_labels(axes, slopes: Sequence[dict]) -> None:
+    """Name each curve with its fitted slope, or its slopes in panel order when several panels
+    draw it, so that one legend serves every panel."""
+    for ax in axes:
+        for line in ax.get_lines():
+            label = line.get_label()
+            found = [f"{s[label]:.2f}" for s in slopes if label in s]
+            if found:
+                line.set_label(f"{label}: slope{'s' * (len(found) > 1)} {', '.join(found)}")
 
 
 def order_plot(results: Mapping, ref_slopes: Sequence[float] = (2, 3),
                ylabel: str = "local error of one step") -> BookFigure:
     """Log–log plot of error against step size, with the fitted slope of each curve.
 
-    ``results`` maps a label to ``(hs, errors)``; each curve's slope is fitted by
-    :func:`fldisc.simulation.observed_order` and printed in the legend, below the axes.
-    Alternatively it maps a panel title to such a mapping, and then the panels are drawn side by
-    side with shared axes (a label keeps its colour across panels, and each panel has its legend). ``ref_slopes`` are drawn as dashed lines h^p; for
-    the local error of one step, a method of order p has slope p + 1, hence the default (2, 3)
-    for orders 1 and 2.
+    Parameters
+    ----------
+    results : mapping
+        Label → ``(hs, errors)``: one panel, a curve per label. Or panel title → such a mapping:
+        panels side by side with shared axes, where a label keeps its colour and marker.
+    ref_slopes : sequence of float
+        Slopes p of dashed reference lines h^p; for the local error of one step, a method of
+        order p has slope p + 1, hence the default (2, 3) for orders 1 and 2. In a panel of
+        several, a reference line is drawn only where some curve's slope is within 1/2 of p.
+    ylabel : str
+        The label of the error axis.
+
+    Returns
+    -------
+    BookFigure
+        One legend below the axes, shared by the panels, naming each curve with its slope
+        fitted by :func:`fldisc.simulation.observed_order` (its slopes in panel order when
+        several panels draw it); it covers no curve and no reference line's label.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> hs = np.array([0.1, 0.05, 0.025])
+    >>> fig = order_plot({"one": {"a": (hs, hs ** 2)}, "two": {"a": (hs, hs ** 3), "b": (hs, hs)}})
+    >>> [t.get_text() for t in fig.legends[0].get_texts()], [ax.get_legend() for ax in fig.axes]
+    (['a: slopes 2.00, 3.00', 'b: slope 1.00'], [None, None])
     """
     nested = bool(results) and all(isinstance(v, Mapping) for v in results.values())
     panels = results if nested else {"": results}
@@ -96,16 +129,14 @@ def order_plot(results: Mapping, ref_slopes: Sequence[float] = (2, 3),
                      layout="constrained")
     axes = np.atleast_1d(fig.subplots(1, len(panels), sharex=True, sharey=True))
     colors: dict = {}
-    for ax, (title, res) in zip(axes, panels.items()):
-        _panel(ax, res, ref_slopes, colors)
+    slopes = [_panel(ax, res, ref_slopes, colors) for ax, res in zip(axes, panels.values())]
+    for ax, title in zip(axes, panels):
         if title:
             ax.set_title(title, fontsize=10)
     axes[0].set_ylabel(ylabel)
-    if nested:  # the slopes differ between panels: a legend in each
-        for ax in axes:
-            legend(ax)
-    else:  # below the axes, where it covers neither a curve nor the label of a reference line
-        legend(fig, axes, loc="outside lower center", ncol=2)
+    _slope_labels(axes, slopes)
+    # Below the axes, where it covers neither a curve nor the label of a reference line.
+    legend(fig, axes, loc="outside lower center", ncol=2)
     return fig
 
 
