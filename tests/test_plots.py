@@ -39,9 +39,16 @@ COLUMN_PX = 676
 
 def _png_width(fig) -> int:
     """The CSS width at which the book shows a figure (the PNG holds PIXEL_RATIO times more)."""
+    return _shown(fig)[0]
+
+
+def _shown(fig) -> tuple[int, float]:
+    """The CSS width of a displayed figure, and the height in CSS px of its smallest text there,
+    as the PNG records it."""
     (data,), (size,) = (d.values() for d in fig._repr_mimebundle_())
-    assert Image.open(io.BytesIO(data)).size[0] == pytest.approx(plots.PIXEL_RATIO * size["width"], abs=1)
-    return size["width"]
+    png = Image.open(io.BytesIO(data))
+    assert png.size[0] == pytest.approx(plots.PIXEL_RATIO * size["width"], abs=1)
+    return size["width"], float(png.info[plots.SMALLEST_TEXT_KEY]) / plots.PIXEL_RATIO
 
 
 def _contrast(hex_color: str) -> float:
@@ -71,10 +78,32 @@ def test_every_figure_fits_the_column(paper, runs):
         "small multiples": plots.small_multiples([dict(title="h = 0.05", traj=trajs["lifted"], error=errors["a"]),
                                                   dict(title="h = 0.3", message="diverged")] * 3),
     }
-    widths = {name: _png_width(fig) for name, fig in figures.items()}
-    assert all(w <= COLUMN_PX for w in widths.values()), widths
+    shown = {name: _shown(fig) for name, fig in figures.items()}
+    assert all(w <= COLUMN_PX for w, _ in shown.values()), shown
+    for fig in figures.values():
+        fig.draw_without_rendering()
     fonts = {name: plots.smallest_font(fig) for name, fig in figures.items()}
     assert all(f >= plots.MIN_FONT_SIZE for f in fonts.values()), fonts
+    # the recorded smallest text is the drawn one, and it stays readable on a phone and at 1280 px
+    assert all(text == pytest.approx(fonts[name] * plots.DPI / 72, abs=0.01) for name, (_, text) in shown.items())
+    on_phone = {name: text * min(1, plots.PHONE_COLUMN_PX / w) for name, (w, text) in shown.items()}
+    assert all(px >= plots.PHONE_TEXT_PX - 0.01 for px in on_phone.values()), on_phone
+    assert all(text >= 10 for _, text in shown.values()), shown
+
+
+def test_a_figure_raises_its_small_text_to_a_size_readable_on_a_phone():
+    wide, narrow = plots.BookFigure(figsize=(6, 2)), plots.BookFigure(figsize=(3, 2))
+    for fig in (wide, narrow):
+        ax = fig.subplots()
+        ax.plot([0, 1], [0, 1], label="a line")
+        ax.legend(fontsize=6)
+        ax.set_title("a title", fontsize=20)
+        fig.text(0.5, 0.5, "a note", fontsize=5)
+    (w_wide, text_wide), (w_narrow, text_narrow) = _shown(wide), _shown(narrow)
+    assert w_narrow <= plots.PHONE_COLUMN_PX < w_wide
+    assert text_narrow == pytest.approx(plots.MIN_FONT_SIZE * plots.DPI / 72, abs=0.01)
+    assert text_wide * plots.PHONE_COLUMN_PX / w_wide >= plots.PHONE_TEXT_PX - 0.01
+    assert wide.axes[0].title.get_fontsize() == 20   # larger text keeps its size
 
 
 def test_lines_keep_a_contrast_of_three_to_one_and_differ_in_style():

@@ -20,7 +20,10 @@ built book) when it is the value of a cell, without ``%matplotlib inline``: draw
 
 Every figure is at most :data:`COLUMN_WIDTH` inches wide: at :data:`DPI` it is then shown at its
 natural size in the book's text column (about 680 px at a 1280 px window), so that its labels
-keep the size they were drawn at, no text smaller than :data:`MIN_FONT_SIZE`. Colours come from
+keep the size they were drawn at, no text smaller than :data:`MIN_FONT_SIZE`. On a phone the
+column is :data:`PHONE_COLUMN_PX` wide and a wider figure is shrunk to it; a figure raises its
+smaller text to :func:`readable_font_size` of its width when it is displayed, so that no label
+is smaller than :data:`PHONE_TEXT_PX` there. Colours come from
 :data:`PALETTE` (Okabe–Ito, readable with any colour vision) together with line styles or
 markers; states, controls and errors have colours of their own (:data:`STATE_COLORS`,
 :data:`CONTROL_COLORS`, :data:`ERROR_COLOR`), and a legend (:func:`legend`) names curves that
@@ -28,8 +31,10 @@ lie on one another in one entry.
 """
 
 from .analysis import eigenvalue_plot, order_plot, sign_regions_plot
-from .figure import (COLUMN_WIDTH, CONTROL_COLORS, DPI, ERROR_COLOR, LINE_STYLES, MIN_FONT_SIZE, PALETTE, PIXEL_RATIO,
-                     STATE_COLORS, BookFigure, color, legend, merge_coincident, smallest_font)
+from .figure import (COLUMN_WIDTH, CONTROL_COLORS, DPI, ERROR_COLOR, LINE_STYLES, MIN_FONT_SIZE, PALETTE,
+                     PHONE_COLUMN_PX, PHONE_TEXT_PX, PIXEL_RATIO, SMALLEST_TEXT_KEY, STATE_COLORS, BookFigure, color,
+                     control_color, legend, line_style, merge_coincident, raise_small_text, readable_font_size,
+                     smallest_font, state_color)
 from .gallery import RUN_STYLES, comparison_plot, path_plot
 from .mathtext import math_lines
 from .studies import OUTCOME_COLORS, WORK_MARKERS, basin_plot, work_precision_plot
@@ -37,8 +42,9 @@ from .trajectories import (controls_plot, draw_explorer, error_plot, explorer_fi
                            states_plot, symbol_labels)
 
 __all__ = ["COLUMN_WIDTH", "CONTROL_COLORS", "DPI", "ERROR_COLOR", "LINE_STYLES", "MIN_FONT_SIZE", "OUTCOME_COLORS",
-           "PALETTE", "PIXEL_RATIO", "RUN_STYLES", "STATE_COLORS", "WORK_MARKERS", "BookFigure", "basin_plot", "color",
-           "comparison_plot", "controls_plot", "draw_explorer", "eigenvalue_plot", "error_plot", "explorer_figure",
-           "explorer_png", "legend", "math_lines", "merge_coincident", "order_plot", "path_plot",
-           "sign_regions_plot", "small_multiples", "smallest_font", "states_plot", "symbol_labels",
-           "work_precision_plot"]
+           "PALETTE", "PHONE_COLUMN_PX", "PHONE_TEXT_PX", "PIXEL_RATIO", "RUN_STYLES", "SMALLEST_TEXT_KEY",
+           "STATE_COLORS", "WORK_MARKERS", "BookFigure", "basin_plot", "color", "comparison_plot", "control_color",
+           "controls_plot", "draw_explorer", "eigenvalue_plot", "error_plot", "explorer_figure", "explorer_png",
+           "legend", "line_style", "math_lines", "merge_coincident", "order_plot", "path_plot", "raise_small_text",
+           "readable_font_size", "sign_regions_plot", "small_multiples", "smallest_font", "state_color",
+           "states_plot", "symbol_labels", "work_precision_plot"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.text import Text
@@ -23,6 +24,22 @@ COLUMN_WIDTH = 6.0
 #: The smallest text of a figure, in points: 8 pt is 12 CSS px at its natural size, and still
 #: 9 px when the figure is shrunk to 75 % of it.
 MIN_FONT_SIZE = 8.0
+
+#: Width in CSS px of the book's text column at a 390 px window (a phone), measured in Chromium
+#: (tests/test_browser.py reports it): a figure wider than this is shrunk to it there.
+PHONE_COLUMN_PX = 358
+
+#: The smallest text a figure may show on a phone, in CSS px: a wide figure's fonts are raised
+#: so that they keep this size when it is shrunk to :data:`PHONE_COLUMN_PX`
+#: (:func:`readable_font_size`).
+PHONE_TEXT_PX = 9.0
+
+#: The margin in inches around the drawn content of a saved figure.
+PAD = 0.05
+
+#: Key of the PNG text chunk that records the height of a figure's smallest text in PNG pixels,
+#: for the browser test to compute the size at which a page shows it.
+SMALLEST_TEXT_KEY = "fldisc smallest text px"
 
 #: The Okabe–Ito colours that keep a contrast of at least 3:1 against white (blue, vermillion,
 #: bluish green, reddish purple), then its orange and sky blue darkened to 3:1, black and grey:
@@ -210,7 +227,8 @@ def legend(target, axes=None, **kwargs):
 
 
 def smallest_font(fig: Figure) -> float:
-    """The size in points of the smallest visible text of a figure.
+    """The size in points of the smallest visible text of a figure (tick labels get their text
+    when the figure is drawn: call ``fig.draw_without_rendering()`` first to count them).
 
     Parameters
     ----------
@@ -228,21 +246,109 @@ def smallest_font(fig: Figure) -> float:
     >>> smallest_font(fig)
     6.0
     """
-    sizes = [t.get_fontsize() for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
+    sizes = [t.get_fontsize() for t in _visible_texts(fig)]
     return float(min(sizes, default=float("inf")))
+
+
+def readable_font_size(width_px: float) -> float:
+    """The smallest font size, in points, that a figure ``width_px`` CSS px wide may use.
+
+    At its natural size such a figure shows a font of ``s`` pt at ``s * DPI / 72`` CSS px; on a
+    phone it is shrunk to :data:`PHONE_COLUMN_PX` when it is wider, and its text with it. The
+    size returned keeps every text at least :data:`PHONE_TEXT_PX` there, and never goes below
+    :data:`MIN_FONT_SIZE`.
+
+    Parameters
+    ----------
+    width_px : float
+        The figure's width in CSS px (its width in inches times :data:`DPI`).
+
+    Returns
+    -------
+    float
+        A font size in points.
+
+    Examples
+    --------
+    >>> readable_font_size(300) == MIN_FONT_SIZE
+    True
+    >>> size = readable_font_size(2 * PHONE_COLUMN_PX)
+    >>> round(size * DPI / 72 * PHONE_COLUMN_PX / (2 * PHONE_COLUMN_PX), 6) == PHONE_TEXT_PX
+    True
+    """
+    shrink = min(1.0, PHONE_COLUMN_PX / width_px)
+    return max(MIN_FONT_SIZE, PHONE_TEXT_PX * 72 / DPI / shrink)
+
+
+def _visible_texts(fig: Figure) -> list[Text]:
+    return [t for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
+
+
+def raise_small_text(fig: Figure, size: float) -> None:
+    """Draw every text of ``fig`` smaller than ``size`` points at ``size``, tick labels included
+    (also those matplotlib creates at the next draw); larger text keeps its size.
+
+    Parameters
+    ----------
+    fig : Figure
+    size : float
+        The smallest font size, in points.
+
+    Returns
+    -------
+    None
+
+    Examples
+    --------
+    >>> fig = BookFigure()
+    >>> ax = fig.subplots()
+    >>> ax.tick_params(labelsize=6); _ = ax.set_title("title", fontsize=12)
+    >>> raise_small_text(fig, 9)
+    >>> ax.xaxis.get_major_ticks()[0].label1.get_fontsize(), ax.title.get_fontsize()
+    (9.0, 12.0)
+    """
+    for ax in fig.findobj(Axes):
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            for which, ticks in (("major", axis.get_major_ticks()), ("minor", axis.get_minor_ticks())):
+                if ticks and ticks[0].label1.get_fontsize() < size:
+                    ax.tick_params(axis=name, which=which, labelsize=size)
+    for t in _visible_texts(fig):
+        if t.get_fontsize() < size:
+            t.set_fontsize(size)
 
 
 class BookFigure(Figure):
     """A Figure that displays itself in Jupyter, without pyplot: a PNG at :data:`PIXEL_RATIO`
-    times its CSS size, with that size as metadata, so it is sharp on any screen."""
+    times its CSS size, with that size as metadata, so it is sharp on any screen.
+
+    When it is displayed, text smaller than :func:`readable_font_size` of its width is raised
+    to that size (:func:`raise_small_text`), so that no label is smaller than
+    :data:`PHONE_TEXT_PX` on a phone; the PNG records the height of its smallest text in a
+    text chunk under :data:`SMALLEST_TEXT_KEY`.
+    """
 
     def _png(self) -> tuple[bytes, dict]:
+        # bbox_inches="tight" crops to the drawn content and pads it by PAD inches on each side
+        width = (self.get_size_inches()[0] + 2 * PAD) * DPI
+        for _ in range(2):  # a second time if the content reaches beyond the figure's size
+            raise_small_text(self, readable_font_size(width))
+            data = self._save_png()
+            # The width in the PNG's IHDR chunk (big-endian, bytes 16-20), in CSS px.
+            saved = int.from_bytes(data[16:20], "big") / PIXEL_RATIO
+            if saved <= width + 1:
+                break
+            width = saved
+        # The CSS width only: with a fixed height too, a narrow screen would shrink the width and
+        # distort the image.
+        return data, {"width": round(saved)}
+
+    def _save_png(self) -> bytes:
         buf = io.BytesIO()
-        self.savefig(buf, format="png", dpi=DPI * PIXEL_RATIO, bbox_inches="tight")
-        data = buf.getvalue()
-        # The CSS width only, from the width in the PNG's IHDR chunk (big-endian, bytes 16-20):
-        # with a fixed height too, a narrow screen would shrink the width and distort the image.
-        return data, {"width": round(int.from_bytes(data[16:20], "big") / PIXEL_RATIO)}
+        self.draw_without_rendering()  # gives the tick labels their text
+        text_px = smallest_font(self) * DPI * PIXEL_RATIO / 72
+        self.savefig(buf, format="png", dpi=DPI * PIXEL_RATIO, bbox_inches="tight", pad_inches=PAD,
+                     metadata={SMALLEST_TEXT_KEY: f"{text_px:.2f}"})
+        return buf.getvalue()
 
     def _repr_png_(self) -> bytes:
         return self._png()[0]
