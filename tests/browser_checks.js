@@ -32,6 +32,7 @@ async (options) => {
     distortedImages: [],
     hiddenOverflow: [],
     tinyImages: [],
+    figures: [],
     brokenImages: [],
     rawTex: [],
     widgets: [],
@@ -95,14 +96,24 @@ async (options) => {
     }
   }
 
-  // ---- Inline math must not be cut by its (overflow: hidden) span ---------------------------
+  // ---- Inline math is never cut off: where it is wider than the room it has, it must sit in a -
+  // ---- box that scrolls (book.js gives a formula wider than its line one); otherwise it must -
+  // ---- end inside the column and inside every ancestor that clips its content.              -
   for (const box of column.querySelectorAll('mjx-container:not([display="true"])')) {
     const math = box.querySelector("mjx-math");
-    const span = box.closest("span.math") || box;
     if (!math || !visible(box)) continue;
-    const width = math.getBoundingClientRect().width;
-    if (width > span.clientWidth + TOL) {
-      report.clippedInline.push({section: where(box), mathWidth: Math.round(width), boxWidth: span.clientWidth,
+    const m = math.getBoundingClientRect();
+    let clipper = null;
+    let scrolls = false;
+    for (let el = box; el && el !== column; el = el.parentElement) {
+      const ox = getComputedStyle(el).overflowX;
+      if (/(auto|scroll)/.test(ox)) { scrolls = el.getBoundingClientRect().right <= colRight + TOL; break; }
+      if (/(hidden|clip)/.test(ox) && m.right > el.getBoundingClientRect().right + TOL) { clipper = el; break; }
+    }
+    if (!scrolls && (clipper || m.right > colRight + TOL || m.left < colLeft - TOL)) {
+      const room = clipper ? clipper.getBoundingClientRect().right : colRight;
+      report.clippedInline.push({section: where(box), mathWidth: Math.round(m.width),
+                                 boxWidth: Math.round(room - Math.max(m.left, colLeft)),
                                  tex: short(texOf.get(box) || "", 120)});
     }
   }
@@ -248,6 +259,12 @@ async (options) => {
       report.distortedImages.push({src: img.getAttribute("src"), section: where(img),
                                    natural: [img.naturalWidth, img.naturalHeight],
                                    shown: [Math.round(r.width), Math.round(r.height)]});
+    }
+    // A figure of a cell output: the test reads the height of its smallest text from the PNG
+    // and scales it by the width shown over the PNG's width.
+    if (img.closest(".cell_output")) {
+      report.figures.push({src: img.currentSrc || img.src, natural: img.naturalWidth, shown: r.width,
+                           alt: short(alt, 60), section: where(img)});
     }
     if (scale < options.minScale) {
       report.tinyImages.push({src: img.getAttribute("src"), natural: intended, shown: Math.round(shown),

@@ -9,7 +9,8 @@ waits for signals the page gives, never for the network to fall quiet: the ``loa
 
 - math: no MathJax error node and no undefined macro;
 - no display equation wider than its box (so none is clipped next to its equation number), at
-  1280 px and again at 800 px;
+  1280 px and again at 800 px; no inline formula cut off at any width, 390 px included (one wider
+  than its line must sit in a box that scrolls);
 - no code cell and no code block that scrolls sideways: every line of code fits the column;
 - no table and no cell output wider than the text column, and nothing else in the column that
   scrolls sideways without a visible scrollbar;
@@ -18,7 +19,9 @@ waits for signals the page gives, never for the network to fall quiet: the ``loa
 - no comma, colon, full stop or closing bracket at the start of a line after inline math;
 - every image loaded and described by a real alt text (not a file name), none distorted (at
   any width), and none shown at less than 70 % of its intended width (the labels would be too
-  small to read: the figures are made for the column);
+  small to read: the figures are made for the column), and no text of a figure smaller than
+  ``MIN_FIGURE_TEXT_PX`` at each width (the PNG records the height of its smallest text, in its
+  own pixels; the page shows it scaled by the width shown over the PNG's width);
 - no raw TeX (``\\(``, ``\\[``, ``$$``, ``\\macro``, ``$x$``) in visible text outside math and code;
 - no saved widget state and no widget manager (frozen controls that look live are a defect);
 - no console message or page error, except the upstream noise listed in ``ALLOWED_NOISE``;
@@ -44,8 +47,14 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
+import base64
+import io
+
 import pytest
 import yaml
+from PIL import Image
+
+from fldisc.plots import SMALLEST_TEXT_KEY
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKS_JS = (Path(__file__).parent / "browser_checks.js").read_text(encoding="utf-8")
@@ -55,6 +64,9 @@ MATHJAX_VERSION = "3.2.2"            # the version that `make` installs into _ma
 WIDTHS = (1280, 800, 390)
 EQUATION_WIDTHS = (1280, 800)
 MIN_IMAGE_SCALE = 0.7
+#: The smallest text a figure may show, in CSS px, at each window width: 10 px at 1280 px, and
+#: on a phone (390 px) 9 px.
+MIN_FIGURE_TEXT_PX = {1280: 10.0, 800: 10.0, 390: 9.0}
 
 #: Console messages and page errors that every Jupyter Book 1.x page produces, with their cause.
 #: Anything else that the console or the page reports fails the test.
@@ -280,8 +292,11 @@ def _problems(result: dict, html_dir: Path, server: str) -> list[str]:
         rep = result["reports"][width]
         add(f"clipped display equation at {width} px (column {rep['columnWidth']} px)", rep["clippedEquations"],
             lambda e: f"({e['label']}) in '{e['section']}': math {e['mathWidth']} px in a {e['boxWidth']} px box: {e['tex']}")
-    add("clipped inline math", main["clippedInline"],
-        lambda e: f"in '{e['section']}': math {e['mathWidth']} px in a {e['boxWidth']} px box: {e['tex']}")
+    for width in WIDTHS:
+        add(f"inline math cut off at {width} px", result["reports"][width]["clippedInline"],
+            lambda e: f"in '{e['section']}': math {e['mathWidth']} px with {e['boxWidth']} px of room: {e['tex']}")
+        add(f"figure text smaller than {MIN_FIGURE_TEXT_PX[width]:g} px at {width} px",
+            _small_figure_text(result["reports"][width]["figures"], html_dir, server, MIN_FIGURE_TEXT_PX[width]))
     add(f"table wider than the column ({main['columnWidth']} px)", main["wideTables"],
         lambda t: f"in '{t['section']}': {t['width']} px, columns {t['columns']}")
     add(f"output wider than the column ({main['columnWidth']} px)", main["wideOutputs"],
@@ -336,6 +351,34 @@ def _problems(result: dict, html_dir: Path, server: str) -> list[str]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _smallest_text_px(src: str, html_dir: Path, server: str) -> float | None:
+    """The height of the smallest text of a figure in its PNG's pixels, as the PNG records it
+    (None when it records none: not a figure of fldisc.plots)."""
+    if src.startswith("data:"):
+        data = io.BytesIO(base64.b64decode(src.split(",", 1)[1]))
+    else:
+        data = html_dir / unquote(urlparse(src).path).lstrip("/")
+    with Image.open(data) as im:
+        value = im.info.get(SMALLEST_TEXT_KEY)
+    return None if value is None else float(value)
+
+
+def _small_figure_text(figures: list[dict], html_dir: Path, server: str, bound: float) -> list[str]:
+    """The figures of cell outputs whose smallest text is shown below ``bound`` CSS px."""
+    out = []
+    for fig in figures:
+        name = fig["src"] if not fig["src"].startswith("data:") else "an inline image"
+        text = _smallest_text_px(fig["src"], html_dir, server)
+        if text is None:
+            out.append(f"{name} ({fig['alt']!r}) in '{fig['section']}' records no text size")
+        elif text * fig["shown"] / fig["natural"] < bound:
+            out.append(f"{name} ({fig['alt']!r}) in '{fig['section']}': "
+                       f"{text * fig['shown'] / fig['natural']:.1f} px (PNG {fig['natural']} px shown at "
+                       f"{fig['shown']:.0f} px)")
+    return out
+
+
 # ---------------------------------------------------------------------------------------------
 # Tests
 # ---------------------------------------------------------------------------------------------
@@ -349,7 +392,8 @@ def test_page_reads_well_in_a_browser(page_name, browser, server, html_dir, scre
     main = result["reports"][WIDTHS[0]]
     summary = (f"{page_name}: {main['mathCount']} formulas, {main['displayCount']} display equations, "
                f"{len(main['links'])} links, column {main['columnWidth']} px "
-               f"(at 800 px: {result['reports'][800]['columnWidth']} px)")
+               f"(at 800 px: {result['reports'][800]['columnWidth']} px, "
+               f"at 390 px: {result['reports'][390]['columnWidth']} px)")
     print(summary)
     assert not problems, summary + "\n  " + "\n  ".join(problems)
 

@@ -9,7 +9,11 @@
 //    Chromium breaks after the minus of an exponent): in every table cell and every printed
 //    output each run of non-space characters that holds a digit is wrapped in a
 //    span.fldisc-nobreak, so a line breaks at a space instead.
-// 3. Search results show a snippet of each page; Sphinx takes it from the page's text, in which
+// 3. An inline formula wider than the room it has (a long tuple on a phone) scrolls sideways in
+//    its own box instead of being cut off by the theme: once MathJax has typeset the page, and
+//    again whenever the text column changes size, each such span.math gets the class
+//    fldisc-wide-math (book.css), and loses it when it fits again.
+// 4. Search results show a snippet of each page; Sphinx takes it from the page's text, in which
 //    formulas are still TeX source (MathJax typesets them in the browser). The snippet is taken
 //    from the page without its formulas and code cells instead.
 (function () {
@@ -57,6 +61,31 @@
     }
   }
 
+  function markWideMath() {
+    const spans = [...document.querySelectorAll("span.math")];
+    // every width first, then every class: no layout between reads
+    const wide = spans.map((span) => {
+      const math = span.querySelector("mjx-math");
+      return !!math && math.getBoundingClientRect().width > span.clientWidth + 1;
+    });
+    spans.forEach((span, i) => span.classList.toggle("fldisc-wide-math", wide[i]));
+  }
+
+  function scrollWideMath() {
+    const typeset = () => {
+      if (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) return;
+      MathJax.startup.promise.then(() => {
+        markWideMath();
+        // after every layout that changes the text column's size (a new window width)
+        const column = document.querySelector("article.bd-article") || document.body;
+        if (typeof ResizeObserver === "function") new ResizeObserver(markWideMath).observe(column);
+        else window.addEventListener("resize", () => requestAnimationFrame(markWideMath));
+      });
+    };
+    if (document.readyState === "complete") typeset();
+    else window.addEventListener("load", typeset);
+  }
+
   function searchWithoutTex() {
     if (typeof Search === "undefined" || !Search.htmlToText || Search.fldiscPatched) return;
     const original = Search.htmlToText;
@@ -73,6 +102,7 @@
   function start() {
     keepPunctuationWithMath(document);
     keepNumbersWhole(document);
+    scrollWideMath();
     searchWithoutTex();
   }
 
