@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Patch
-from matplotlib.ticker import NullFormatter
+from matplotlib.ticker import MaxNLocator, NullFormatter
 
 from ..errors import InvalidInputError
 from ..simulation import OUTCOMES
@@ -117,8 +117,12 @@ def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) 
             if i == nrow - 1:
                 ax.set_xlabel(labels[0], fontsize=MIN_FONT_SIZE + 1)
         axes[i, 0].set_ylabel(f"{title}\n{labels[1]}", fontsize=MIN_FONT_SIZE + 0.5)
+    # three tick labels at most, the last left out where panels stand side by side, so that the
+    # labels of neighbouring panels never touch
+    axes[0, 0].xaxis.set_major_locator(MaxNLocator(2, prune="upper" if ncol > 1 else None))
+    axes[0, 0].yaxis.set_major_locator(MaxNLocator(2))
     handles = [Patch(facecolor=c, edgecolor="0.5", label=lab) for c, lab in zip(OUTCOME_COLORS, OUTCOMES)]
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=MIN_FONT_SIZE + 0.5, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=MIN_FONT_SIZE + 0.5, frameon=False)
     return fig
 
 

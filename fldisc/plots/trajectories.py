@@ -12,8 +12,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter, NullLocator
 from PIL import Image
 
-from .figure import (COLUMN_WIDTH, ERROR_COLOR, MIN_FONT_SIZE, BookFigure, color, control_color, legend, line_style,
-                     state_color)
+from .figure import (COLUMN_WIDTH, DPI, ERROR_COLOR, MIN_FONT_SIZE, BookFigure, color, control_color, legend,
+                     line_style, readable_font_size, state_color)
 
 
 # Trajectories (paper: fig:state_ex1, fig:control_ex1, fig:error_ex1), small multiples over h,
@@ -172,7 +172,12 @@ def _message_row(row_axes, text: str):
     """A run that could not be drawn: its three panels give way to one sentence across the row."""
     for ax in row_axes:
         ax.set_axis_off()
-    note = row_axes[1].text(0.5, 0.5, textwrap.fill(text, 90), ha="center", va="center", fontsize=MIN_FONT_SIZE,
+    # as many characters a line as the row holds at the size the figure will show them in
+    # (an average character is about half as wide as the font size)
+    fig = row_axes[0].figure
+    size = readable_font_size(fig.get_size_inches()[0] * DPI)
+    chars = int(0.9 * fig.get_size_inches()[0] * 72 / (0.55 * size))
+    note = row_axes[1].text(0.5, 0.5, textwrap.fill(text, chars), ha="center", va="center", fontsize=size,
                             transform=row_axes[1].transAxes, color="0.15",
                             bbox=dict(boxstyle="round", facecolor="#fff4e5", edgecolor="#e0a040"))
     note.set_in_layout(False)  # the sentence spans the row; it must not widen the middle column
