@@ -27,7 +27,7 @@ MIN_FONT_SIZE = 8.0
 
 #: Width in CSS px of the book's text column at a 390 px window (a phone), measured in Chromium
 #: (tests/test_browser.py reports it): a figure wider than this is shrunk to it there.
-PHONE_COLUMN_PX = 358
+PHONE_COLUMN_PX = 343
 
 #: The smallest text a figure may show on a phone, in CSS px: a wide figure's fonts are raised
 #: so that they keep this size when it is shrunk to :data:`PHONE_COLUMN_PX`
