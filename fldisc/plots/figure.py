@@ -25,8 +25,10 @@ COLUMN_WIDTH = 6.0
 #: 9 px when the figure is shrunk to 75 % of it.
 MIN_FONT_SIZE = 8.0
 
-#: Width in CSS px of the book's text column at a 390 px window (a phone), measured in Chromium
-#: (tests/test_browser.py reports it): a figure wider than this is shrunk to it there.
+#: Width in CSS px of the book's text column at a 390 px window (a phone; the page's scrollbar and
+#: margins take the rest), measured in Chromium (tests/test_browser.py prints it): a figure of a
+#: cell output, which may use the whole column (book/_css/book.css), is shrunk to it there when
+#: it is wider.
 PHONE_COLUMN_PX = 343
 
 #: The smallest text a figure may show on a phone, in CSS px: a wide figure's fonts are raised
