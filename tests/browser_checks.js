@@ -33,6 +33,7 @@ async (options) => {
     hiddenOverflow: [],
     tinyImages: [],
     figures: [],
+    pageOverflow: [],
     brokenImages: [],
     rawTex: [],
     widgets: [],
@@ -234,6 +235,30 @@ async (options) => {
         report.hiddenOverflow.push({section: where(el), tag: el.tagName.toLowerCase(), cls: short(el.className, 60),
                                     scrollWidth: el.scrollWidth, width: el.clientWidth, text: short(el.textContent, 120)});
       }
+    }
+  }
+
+  // ---- The page never scrolls sideways: what reaches past the window's right edge without ---
+  // ---- an ancestor that clips or scrolls it (the theme's hidden sidebars do not count)     ---
+  const viewport = document.documentElement.clientWidth;
+  if (document.documentElement.scrollWidth > viewport + TOL) {
+    const free = (el) => {
+      for (let a = el.parentElement; a && a !== document.body; a = a.parentElement) {
+        if (getComputedStyle(a).overflowX !== "visible") return false;
+      }
+      return true;
+    };
+    for (const el of column.querySelectorAll("*")) {
+      const r = el.getBoundingClientRect();
+      if (r.width > 0 && r.right > viewport + TOL && visible(el) && free(el)) {
+        report.pageOverflow.push({section: where(el), tag: el.tagName.toLowerCase(), right: Math.round(r.right),
+                                  viewport, text: short(el.textContent, 80)});
+        if (report.pageOverflow.length >= 5) break;
+      }
+    }
+    if (!report.pageOverflow.length) {
+      report.pageOverflow.push({section: "", tag: "(outside the column)", right: document.documentElement.scrollWidth,
+                                viewport, text: ""});
     }
   }
 

@@ -13,7 +13,7 @@ waits for signals the page gives, never for the network to fall quiet: the ``loa
   than its line must sit in a box that scrolls);
 - no code cell and no code block that scrolls sideways: every line of code fits the column;
 - no table and no cell output wider than the text column, and nothing else in the column that
-  scrolls sideways without a visible scrollbar;
+  scrolls sideways without a visible scrollbar; at no width does the page itself scroll sideways;
   a printed output may wrap (book/_css/book.css), but only between words, never inside a
   number or a word; a table cell never wraps inside a number;
 - no comma, colon, full stop or closing bracket at the start of a line after inline math;
@@ -295,6 +295,9 @@ def _problems(result: dict, html_dir: Path, server: str) -> list[str]:
     for width in WIDTHS:
         add(f"inline math cut off at {width} px", result["reports"][width]["clippedInline"],
             lambda e: f"in '{e['section']}': math {e['mathWidth']} px with {e['boxWidth']} px of room: {e['tex']}")
+        add(f"page scrolls sideways at {width} px", result["reports"][width]["pageOverflow"],
+            lambda o: f"<{o['tag']}> in '{o['section']}' reaches {o['right']} px in a {o['viewport']} px window: "
+                      f"{o['text']!r}")
         add(f"figure text smaller than {MIN_FIGURE_TEXT_PX[width]:g} px at {width} px",
             _small_figure_text(result["reports"][width]["figures"], html_dir, server, MIN_FIGURE_TEXT_PX[width]))
     add(f"table wider than the column ({main['columnWidth']} px)", main["wideTables"],
