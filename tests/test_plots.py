@@ -39,9 +39,16 @@ COLUMN_PX = 676
 
 def _png_width(fig) -> int:
     """The CSS width at which the book shows a figure (the PNG holds PIXEL_RATIO times more)."""
+    return _shown(fig)[0]
+
+
+def _shown(fig) -> tuple[int, float]:
+    """The CSS width of a displayed figure, and the height in CSS px of its smallest text there,
+    as the PNG records it."""
     (data,), (size,) = (d.values() for d in fig._repr_mimebundle_())
-    assert Image.open(io.BytesIO(data)).size[0] == pytest.approx(plots.PIXEL_RATIO * size["width"], abs=1)
-    return size["width"]
+    png = Image.open(io.BytesIO(data))
+    assert png.size[0] == pytest.approx(plots.PIXEL_RATIO * size["width"], abs=1)
+    return size["width"], float(png.info[plots.SMALLEST_TEXT_KEY]) / plots.PIXEL_RATIO
 
 
 def _contrast(hex_color: str) -> float:
@@ -71,10 +78,32 @@ def test_every_figure_fits_the_column(paper, runs):
         "small multiples": plots.small_multiples([dict(title="h = 0.05", traj=trajs["lifted"], error=errors["a"]),
                                                   dict(title="h = 0.3", message="diverged")] * 3),
     }
-    widths = {name: _png_width(fig) for name, fig in figures.items()}
-    assert all(w <= COLUMN_PX for w in widths.values()), widths
+    shown = {name: _shown(fig) for name, fig in figures.items()}
+    assert all(w <= COLUMN_PX for w, _ in shown.values()), shown
+    for fig in figures.values():
+        fig.draw_without_rendering()
     fonts = {name: plots.smallest_font(fig) for name, fig in figures.items()}
     assert all(f >= plots.MIN_FONT_SIZE for f in fonts.values()), fonts
+    # the recorded smallest text is the drawn one, and it stays readable on a phone and at 1280 px
+    assert all(text == pytest.approx(fonts[name] * plots.DPI / 72, abs=0.01) for name, (_, text) in shown.items())
+    on_phone = {name: text * min(1, plots.PHONE_COLUMN_PX / w) for name, (w, text) in shown.items()}
+    assert all(px >= plots.PHONE_TEXT_PX - 0.01 for px in on_phone.values()), on_phone
+    assert all(text >= 10 for _, text in shown.values()), shown
+
+
+def test_a_figure_raises_its_small_text_to_a_size_readable_on_a_phone():
+    wide, narrow = plots.BookFigure(figsize=(6, 2)), plots.BookFigure(figsize=(3, 2))
+    for fig in (wide, narrow):
+        ax = fig.subplots()
+        ax.plot([0, 1], [0, 1], label="a line")
+        ax.legend(fontsize=6)
+        ax.set_title("a title", fontsize=20)
+        fig.text(0.5, 0.5, "a note", fontsize=5)
+    (w_wide, text_wide), (w_narrow, text_narrow) = _shown(wide), _shown(narrow)
+    assert w_narrow <= plots.PHONE_COLUMN_PX < w_wide
+    assert text_narrow == pytest.approx(plots.MIN_FONT_SIZE * plots.DPI / 72, abs=0.01)
+    assert text_wide * plots.PHONE_COLUMN_PX / w_wide >= plots.PHONE_TEXT_PX - 0.01
+    assert wide.axes[0].title.get_fontsize() == 20   # larger text keeps its size
 
 
 def test_lines_keep_a_contrast_of_three_to_one_and_differ_in_style():
@@ -184,20 +213,46 @@ def _texts_under_legends(fig) -> list[str]:
             and any(t.get_window_extent(renderer).overlaps(b) for b in boxes)]
 
 
+def _panels_under_legends(fig) -> list[int]:
+    """The panels of ``fig`` that one of its legends reaches into."""
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    legends = fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    boxes = [lg.get_window_extent(renderer) for lg in legends]
+    return [k for k, ax in enumerate(fig.axes) if any(ax.get_window_extent(renderer).overlaps(b) for b in boxes)]
+
+
 def test_no_legend_covers_a_title_a_tick_label_or_a_reference_label(paper, runs):
     x1, x2, x3, x4, w = paper.extended.x
     hs = np.array([0.2, 0.1, 0.05, 0.02, 0.01, 0.005])
     long = "a label as long as the title of a figure in the book"
     t = runs[0]["lifted"].t
     Y = np.column_stack([0.5 * np.exp(-t), -0.5 * np.exp(-t)])
+    plant = {label: (hs[-len(e):], e) for label, e in PLANT_ERRORS.items()}
+    first, second = list(plant.items())[:3], list(plant.items())[3:]
     figures = {
         "sign regions": fd.plots.sign_regions_plot(
             paper.linearization.singular_set[0], (x3, -3, 3), (w, -10, 15), fixed={x4: 0.2},
             points={"a point": (0.1, 0.0), "the example's initial state": (-1.0, 5.5)}, title=long),
-        "order": plots.order_plot({label: (hs[-len(e):], e) for label, e in PLANT_ERRORS.items()}, ref_slopes=(1,)),
+        "order": plots.order_plot(plant, ref_slopes=(1,)),
+        "order, two panels": plots.order_plot({"order one": dict(first), "order two": dict(second)}),
+        "order, a curve in both panels": plots.order_plot({"left": plant, "right": dict(second)}, ref_slopes=(1,)),
         "comparison": plots.comparison_plot({"continuous loop": (t, Y), "lifted forward": (t, Y), "euler": (t, Y)},
                                             {"lifted forward": (t, 1e-3 + t), "euler": (t, 1e-3 + t)},
                                             ["$q_1$", "$q_2$"]),
     }
     covered = {name: _texts_under_legends(fig) for name, fig in figures.items()}
     assert not any(covered.values()), covered
+    # the legend of an order plot, of one panel or of several, is below them: it covers no curve
+    inside = {name: _panels_under_legends(fig) for name, fig in figures.items() if name.startswith("order")}
+    assert not any(inside.values()), inside
+
+
+def test_a_shared_order_legend_names_each_curve_once_with_its_slope_in_every_panel():
+    hs = np.array([0.1, 0.05, 0.025, 0.0125])
+    fig = plots.order_plot({"A": {"a": (hs, hs ** 2), "b": (hs, hs ** 3)}, "B": {"a": (hs, 5 * hs ** 3)}})
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    (shared,) = fig.legends
+    assert [t.get_text() for t in shared.get_texts()] == ["a: slopes 2.00, 3.00", "b: slope 3.00"]
+    colors = {ax.get_title(): {ln.get_label(): ln.get_color() for ln in ax.get_lines()} for ax in fig.axes}
+    assert colors["A"]["a: slopes 2.00, 3.00"] == colors["B"]["a: slopes 2.00, 3.00"]
