@@ -30,11 +30,17 @@ NB_TIMEOUT ?= 600
 
 venv: $(STAMP)
 
-# Reinstall only when the package metadata or the pins change.
+# Reinstall only when the package metadata or the pins change. The install goes through uv
+# (from PyPI, pinned in constraints.txt, into the venv itself): the same pinned packages as pip
+# installs, in about a tenth of pip's time. Where uv cannot be installed, pip does it all.
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
-	$(VPY) -m pip install --upgrade pip
-	$(VPY) -m pip install -c constraints.txt -e '.[dev]'
+	if $(VPY) -m pip install -q -c constraints.txt uv; then \
+	  $(VPY) -m uv pip install --python $(VPY) -c constraints.txt -e '.[dev]'; \
+	else \
+	  $(VPY) -m pip install --upgrade pip && \
+	  $(VPY) -m pip install -c constraints.txt -e '.[dev]'; \
+	fi
 	touch $@
 
 mathjax: $(MATHJAX_STAMP)
