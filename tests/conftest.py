@@ -1,6 +1,7 @@
 """Shared fixtures and hypothesis profiles for the fldisc test suite.
 
-Profiles (select with ``HYPOTHESIS_PROFILE=<name>``; "ci" is the default):
+Profiles (select with ``--hypothesis-profile=<name>`` or ``HYPOTHESIS_PROFILE=<name>``; "ci" is
+the default):
 
 - ``ci``: no deadline (symbolic work has very uneven run times), a modest number of examples
   and a fixed seed, so that the whole suite runs in a couple of minutes on two cores;
@@ -18,6 +19,9 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+import fldisc
+from fldisc.numeric import ccode
+
 _COMMON = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow], print_blob=True)
 
 # "ci" is derandomized: the same examples on every run, so its run time and its verdict are
@@ -31,8 +35,6 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 @pytest.fixture(scope="session")
 def paper():
     """The paper's Example 1 as ready objects (fldisc.examples.paper_example())."""
-    import fldisc
-
     return fldisc.examples.paper_example()
 
 
@@ -129,9 +131,16 @@ NEEDS_C_COMPILER = ("fldisc.numeric.toolchain.build", "fldisc.numeric.ccode.buil
                     "fldisc.simulation.loops.methods_for")
 
 
-def pytest_collection_modifyitems(config, items):
-    from fldisc.numeric import ccode
+#: The test files that drive Chromium (marked ``browser``).
+BROWSER_FILES = ("test_browser.py", "test_jupyterlab.py")
 
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "built_book" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.book)
+        if item.path.name in BROWSER_FILES:
+            item.add_marker(pytest.mark.browser)
     if not os.environ.get("FLDISC_SLOW"):
         slow = pytest.mark.skip(reason="slow (set FLDISC_SLOW=1 to run)")
         for item in items:

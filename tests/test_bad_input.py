@@ -160,12 +160,25 @@ def test_bad_input_is_named(call, exc, text):
 
 wild = st.one_of(st.floats(-1e3, 1e3), st.sampled_from([0.0, 1e12, -1e12, NAN, float("inf")]))
 
+FUZZED = [
+    # (id, call(x, v, h), whether it reads v, the errors a finite input may meet, the object its
+    # messages name). An argument it reads that holds NaN or inf must raise NonFiniteError.
+    ("phi", lambda x, v, hv: LIN.phi_numeric(x), False, (), SYS.name),
+    ("inverse", lambda x, v, hv: LIN.inverse(x, guess=EX.x0), False, (E.ConvergenceError,), SYS.name),
+    ("controller", lambda x, v, hv: EX.controller(x), False, (E.SingularPointError,), SYS.name),
+    ("Euler step", lambda x, v, hv: EUL.step(x, v, h=hv), True, (), SYS.name),
+    ("FL step", lambda x, v, hv: FWD.step(x, v, h=hv), True, (E.ConvergenceError,), SYS.name),
+    ("feedback", lambda x, v, hv: MID.feedback(x, v, h=hv), True,
+     (E.ConvergenceError, E.SingularPointError), SYS.name),
+    ("simulate", lambda x, v, hv: fd.simulate(FWD, x, EX.controller, hv, 10 * hv, on_failure="return"),
+     False, (E.SingularPointError,), "simulate"),
+    ("simulate, linear law", lambda x, v, hv: fd.simulate(MID, x, fd.LinearLaw(EX.controller.gain), hv, 5 * hv,
+                                                          on_failure="return"),
+     False, (E.SingularPointError,), "simulate"),
+]
 
-def _finite_or_error(call):
-    try:
-        out = call()
-    except E.FldiscError:
-        return
+
+def _assert_finite(out):
     if isinstance(out, fd.Trajectory):
         good = out.x if not out.batch else out.x[~np.isnan(out.x).any(axis=-1)]
         assert np.all(np.isfinite(good)) and (out.ok or out.failures)
@@ -173,18 +186,25 @@ def _finite_or_error(call):
         assert np.all(np.isfinite(out)), out
 
 
-@settings(max_examples=40)
+@settings(max_examples=2 * settings.default.max_examples)   # 40 under the ci profile
+@pytest.mark.parametrize("call,reads_v,errors,name", [r[1:] for r in FUZZED], ids=[r[0] for r in FUZZED])
 @given(st.lists(wild, min_size=5, max_size=5), st.lists(wild, min_size=2, max_size=2),
        st.sampled_from([1e-3, 0.05, 0.3, 2.0]))
-def test_numeric_entry_points_never_return_nan(x, v, hv):
-    _finite_or_error(lambda: LIN.phi_numeric(x))
-    _finite_or_error(lambda: LIN.inverse(x, guess=EX.x0))
-    _finite_or_error(lambda: EX.controller(x))
-    _finite_or_error(lambda: EUL.step(x, v, h=hv))
-    _finite_or_error(lambda: FWD.step(x, v, h=hv))
-    _finite_or_error(lambda: MID.feedback(x, v, h=hv))
-    _finite_or_error(lambda: fd.simulate(FWD, x, EX.controller, hv, 10 * hv, on_failure="return"))
-    _finite_or_error(lambda: fd.simulate(MID, x, fd.LinearLaw(EX.controller.gain), hv, 5 * hv, on_failure="return"))
+def test_numeric_entry_points_never_return_nan(call, reads_v, errors, name, x, v, hv):
+    nonfinite = not np.all(np.isfinite(x)) or (reads_v and not np.all(np.isfinite(v)))
+    try:
+        out = call(x, v, hv)
+    except E.FldiscError as err:
+        message = str(err)
+        if nonfinite:
+            assert type(err) is E.NonFiniteError, f"{type(err).__name__}: {message}"
+            assert "nan" in message or "inf" in message, message
+        else:
+            assert type(err) in errors, f"{type(err).__name__}: {message}"
+        assert name in message, message
+        return
+    assert not nonfinite, f"accepted x = {x}, v = {v} and returned {out}"
+    _assert_finite(out)
 
 
 MORE_ROWS = [

@@ -5,7 +5,13 @@ session, into ``_build``, and tests/test_browser.py then reads the result in a b
 reference, an unknown citation or a failing cell makes it fail.
 """
 
+import re
+from collections import Counter
+from pathlib import Path
+
 import pytest
+
+BIB = Path(__file__).resolve().parents[1] / "book" / "references.bib"
 
 
 def test_the_book_builds_without_warnings(built_book):
@@ -18,11 +24,7 @@ def test_the_book_builds_without_warnings(built_book):
 def test_the_bibliography_is_written_in_unicode():
     """LaTeX accents in book/references.bib leak into the alpha labels ({\\'\\i} made
     [JNMartindDB24] of [JNMdDB24]); names are written in Unicode instead."""
-    import re
-    from pathlib import Path
-
-    bib = Path(__file__).resolve().parents[1] / "book" / "references.bib"
-    entries = [line for line in bib.read_text(encoding="utf-8").splitlines() if not line.lstrip().startswith("%")]
+    entries = [line for line in BIB.read_text(encoding="utf-8").splitlines() if not line.lstrip().startswith("%")]
     accents = [line.strip() for line in entries if re.search(r"\\['`\"^~=.uvHckbd]\s*\{?\\?[A-Za-z]|\{\\['`\"^~]", line)]
     assert not accents, accents
 
@@ -32,9 +34,6 @@ def test_no_page_declares_a_constant_twice(built_book):
     SyntaxError in the console on every page (sphinx-thebe's was; _config.yml leaves it out of
     the extensions). A repeated script of ``var`` statements only, such as
     sphinx-togglebutton's, is harmless and not counted."""
-    import re
-    from collections import Counter
-
     pages = sorted(p for p in built_book.html.rglob("*.html") if "_static" not in p.parts)
     assert pages, f"no pages in {built_book.html}: {built_book.summary()}"
     for page in pages:
