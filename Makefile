@@ -77,26 +77,43 @@ LAB_ARGS ?=
 lab: venv
 	$(VENV)/bin/jupyter lab --notebook-dir=book $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
-# Every notebook is executed once. `make test` runs in three phases, each failing fast:
+# Every notebook is executed once. `make test` runs in two phases, the first failing fast:
 #   1. nbmake executes every notebook of a copy of the sources (.executed/: nbmake collects
 #      nothing under a _build folder), two at a time (pytest-xdist), keeping their outputs there
-#      (--overwrite touches only the copy);
-#   2. tests/test_book_build.py builds the book from that copy without executing it again
-#      (--executed-book), with warnings as errors, into _build/html;
-#   3. the unit, property-based and browser tests and the doctests of fldisc/ (--doctest-modules,
-#      set in pyproject.toml) read that build (--built-book), on two workers; --dist loadfile
-#      keeps each test file on one worker (the browser test opens Chromium once).
+#      (--overwrite touches only the copy). The chapters go in the order of NOTEBOOKS: longest
+#      first, so that no long one starts last (xdist gives each worker its next chapter in
+#      advance: the first worker takes the first two, the second the next two, and so on).
+#   2. Two runs side by side, so that neither core waits:
+#      - the tests marked `book` (tests/conftest.py: those that read the rendered book, among
+#        them the browser test) build the book from that copy without executing it again
+#        (--executed-book), with warnings as errors, into _build/html, and read it; their
+#        output goes to _build/book-tests.log and is printed when they end;
+#      - every other test: the unit, property-based and JupyterLab tests and the doctests of
+#        fldisc/ (--doctest-modules, set in pyproject.toml), on two workers; --dist loadfile
+#        keeps each test file, and its session fixtures, on one worker.
 # Screenshots of every page land in _build/screenshots/.
-EXECUTED := .executed
-PYTEST   := $(VPY) -m pytest -p no:cacheprovider
+EXECUTED  := .executed
+PYTEST    := $(VPY) -m pytest -p no:cacheprovider
+BOOK_LOG  := _build/book-tests.log
+
+# The chapters, longest first as benchmarks/bench_notebooks.py measured them, except that the
+# shortest comes second: the first worker runs it after the longest while the second worker
+# takes the next two. tests/test_notebooks_clean.py checks that this lists every chapter.
+NOTEBOOKS := 07_gallery 01_feedback_linearization 06_simulation 08_your_own_system \
+             05_grizzle_test 03_main_theorem 04_example_scheme 02_discretization_maps \
+             09_sampled_data 10_higher_order 11_forward_flatness
 
 test: venv mathjax chromium
 	rm -rf _build $(EXECUTED)
-	mkdir -p $(EXECUTED)
+	mkdir -p $(EXECUTED) _build
 	cp -a book _config.yml _toc.yml $(EXECUTED)/
-	$(PYTEST) -n 2 --nbmake --overwrite --nbmake-timeout=$(NB_TIMEOUT) $(EXECUTED)/book
-	$(PYTEST) --executed-book=$(EXECUTED) tests/test_book_build.py
-	$(PYTEST) -n 2 --dist loadfile --built-book tests fldisc
+	$(PYTEST) -n 2 --nbmake --overwrite --nbmake-timeout=$(NB_TIMEOUT) \
+	  $(patsubst %,$(EXECUTED)/book/%.ipynb,$(NOTEBOOKS))
+	$(PYTEST) --executed-book=$(EXECUTED) -m book tests > $(BOOK_LOG) 2>&1 & book=$$!; \
+	$(PYTEST) -n 2 --dist loadfile -m "not book" tests fldisc; others=$$?; \
+	wait $$book; book=$$?; \
+	echo; echo "== the tests that read the rendered book ($(BOOK_LOG)) =="; cat $(BOOK_LOG); \
+	test $$others = 0 && test $$book = 0
 
 clean:
 	rm -rf _build .executed .pytest_cache .hypothesis .jupyter_cache *.egg-info _mathjax

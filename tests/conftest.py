@@ -135,6 +135,7 @@ NEEDS_C_COMPILER = ("fldisc.numeric.toolchain.build", "fldisc.numeric.ccode.buil
 BROWSER_FILES = ("test_browser.py", "test_jupyterlab.py")
 
 
+@pytest.hookimpl(tryfirst=True)   # before -m deselects by these markers
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if "built_book" in getattr(item, "fixturenames", ()):

@@ -1,8 +1,10 @@
-"""Hygiene of the notebooks in book/ and their agreement with _toc.yml.
+"""Hygiene of the notebooks in book/ and their agreement with _toc.yml and the Makefile.
 
 Notebooks are stored stripped: no outputs, no execution counts, no saved widget state, and
 the kernelspec ``python3`` (the kernel of the environment the book is built in). Every
-notebook in book/ is a chapter listed in _toc.yml, and every entry of _toc.yml exists.
+notebook in book/ is a chapter listed in _toc.yml, and every entry of _toc.yml exists. The
+Makefile's NOTEBOOKS (the order in which `make test` gives the chapters to nbmake) lists each
+chapter once.
 
 To strip a notebook before committing, e.g.::
 
@@ -15,6 +17,7 @@ Automatically" off avoids it).
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -23,6 +26,7 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 BOOK = ROOT / "book"
 TOC = ROOT / "_toc.yml"
+MAKEFILE = ROOT / "Makefile"
 
 
 def _is_hidden(path: Path) -> bool:
@@ -105,4 +109,16 @@ def test_toc_lists_exactly_the_notebooks() -> None:
     assert not unlisted, (
         f"notebooks in book/ missing from _toc.yml: {unlisted} "
         "(add `- file: book/NN_slug` under `chapters`)"
+    )
+
+
+def test_the_makefile_runs_every_chapter_once() -> None:
+    text = MAKEFILE.read_text(encoding="utf-8").replace("\\\n", " ")
+    match = re.search(r"^NOTEBOOKS\s*:=(.*)$", text, re.M)
+    assert match, "the Makefile defines no NOTEBOOKS"
+    listed = match.group(1).split()
+    chapters = [p.stem for p in _notebooks() if p.parent == BOOK]
+    assert sorted(listed) == sorted(chapters), (
+        f"Makefile NOTEBOOKS {listed} is not the chapters of book/ {chapters}, each once "
+        "(add a new chapter where benchmarks/bench_notebooks.py puts it)"
     )
