@@ -8,8 +8,9 @@ Each notebook (default: every ``book/*.ipynb``) runs in a fresh kernel of this P
 own folder as the working directory, as nbmake and Jupyter Book run it, through nbclient; the
 notebook files are read, never written. The table gives, per chapter, the wall-clock time of
 the kernel's start and of the whole execution, the sum of the cells' own times (from the
-kernel's ``execute_input`` to its ``execute_reply``), and the ``--top`` slowest cells with their
-index and first line. The chapters are listed longest first: the order in which the Makefile
+kernel's ``execute_input`` to its ``execute_reply``), the CPU time of the kernel and of the
+processes it waited for (compilers), and the ``--top`` slowest cells with their index and first
+line. The chapters are listed longest first: the order in which the Makefile
 gives them to nbmake's two workers (``NOTEBOOKS``), so that the longest start first.
 
 The machine is shared: compare chapters measured in one run, not numbers of different runs.
@@ -28,6 +29,10 @@ import nbformat
 from nbclient import NotebookClient
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: Run in the kernel after the last cell: the CPU seconds of the kernel and of the processes it
+#: waited for (compilers), which a loaded machine changes much less than the wall-clock time.
+CPU_PROBE = "import os as _os; _t = _os.times(); print(_t[0] + _t[1] + _t[2] + _t[3])"
 
 
 def cell_seconds(cell) -> float:
@@ -49,10 +54,14 @@ def time_notebook(path: Path, timeout: float) -> dict:
         t1 = time.perf_counter()
         for index, cell in enumerate(nb.cells):
             client.execute_cell(cell, index)
+        nb.cells.append(nbformat.v4.new_code_cell(CPU_PROBE))
+        client.execute_cell(nb.cells[-1], len(nb.cells) - 1)
+        probe = nb.cells.pop()
     t2 = time.perf_counter()
+    cpu = float(probe.outputs[0]["text"])
     cells = [(cell_seconds(c), i, (c.source.splitlines() or [""])[0])
              for i, c in enumerate(nb.cells) if c.cell_type == "code"]
-    return {"notebook": path.name, "kernel_start": t1 - t0, "wall": t2 - t0,
+    return {"notebook": path.name, "kernel_start": t1 - t0, "wall": t2 - t0, "cpu": cpu,
             "cells": sum(s for s, _, _ in cells), "slowest": sorted(cells, reverse=True)}
 
 
@@ -70,13 +79,15 @@ def main(argv=None) -> int:
         r = results[-1]
         print(f"{r['notebook']:<36} {r['wall']:7.1f} s", file=sys.stderr, flush=True)
     results.sort(key=lambda r: r["wall"], reverse=True)
-    print(f"{'chapter':<36} {'kernel':>7} {'cells':>7} {'wall':>7}")
+    print(f"{'chapter':<36} {'kernel':>7} {'cells':>7} {'wall':>7} {'cpu':>7}")
     for r in results:
-        print(f"{r['notebook']:<36} {r['kernel_start']:7.1f} {r['cells']:7.1f} {r['wall']:7.1f}")
+        print(f"{r['notebook']:<36} {r['kernel_start']:7.1f} {r['cells']:7.1f} {r['wall']:7.1f} "
+              f"{r['cpu']:7.1f}")
         for seconds, index, first in r["slowest"][:args.top]:
             print(f"    cell {index:3d} {seconds:7.2f} s  {first[:60]}")
     total = sum(r["wall"] for r in results)
-    print(f"{'total':<36} {'':>7} {'':>7} {total:7.1f}")
+    cpu = sum(r["cpu"] for r in results)
+    print(f"{'total':<36} {'':>7} {'':>7} {total:7.1f} {cpu:7.1f}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=1), encoding="utf-8")
     return 0
