@@ -10,6 +10,7 @@ static small multiples; and systems that are not feedback linearizable are refus
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -19,7 +20,7 @@ ipywidgets = pytest.importorskip("ipywidgets")
 
 import fldisc as fd  # noqa: E402
 from fldisc.errors import InvalidInputError  # noqa: E402
-from fldisc.widgets import SCHEMES, Explorer, View, explorer, gain_matrix, small_multiples  # noqa: E402
+from fldisc.widgets import SCHEMES, Explorer, View, explorer, gain_matrix, messages, small_multiples  # noqa: E402
 from fldisc.widgets.points import singular_point  # noqa: E402
 
 FL_SYSTEMS = [name for name, make in fd.examples.GALLERY.items() if make().is_linearizable]
@@ -52,12 +53,33 @@ def check_view(E: Explorer, view: View, **values):
         assert png.startswith(b"\x89PNG") and html is None
     else:
         assert view.figure is None
-        msg = view.message
-        assert isinstance(msg, str) and len(msg) > 30 and msg.endswith((".", ")", "]")), msg
-        assert "nan" not in msg.lower().replace("nan is not finite", ""), msg
+        check_message(E, view)
         png, html = E.render(view)
         assert png is None and html.startswith("<div")
     return view
+
+
+def check_message(E: Explorer, view: View):
+    """The message of a failed view names its object and the point: the loop, t, the step and h of
+    a run that failed; the initial state, and the singular set or the domain, of a state that cannot
+    start; the gain and its value of a gain that is not positive; h when it takes too many steps."""
+    msg, v, h = view.message, view.values, view.h
+    assert isinstance(msg, str) and not re.search(r"\bnan\b", msg, re.IGNORECASE), msg
+    run = (rf"The {re.escape(v['scheme'])} loop (diverged|left the domain of Φ) at t = \S+ s "
+           rf"\(step \d+ of {round(E.T / h)}\), with h = {h:.4g}[:.]")
+    state = f"The initial state ({messages.state_text(E.example, [v[k] for k in E.state_keys])})"
+    gain = next((k for k in E.gain_keys if not v[k] > 0), None)
+    if re.match(run, msg):
+        return
+    if msg.startswith(state):
+        lin = E.example.linearization
+        sset = messages.singular_set_text(lin) if lin.singular_set else "(a parameter factor vanishes)"
+        assert f"lies on the singular set {sset}" in msg or "is outside the domain" in msg, msg
+        return
+    if gain is not None:
+        assert msg.startswith(f"The gain {gain} = {v[gain]:g} must be positive"), msg
+        return
+    assert msg.startswith(f"The step h = {h:.3g} would take {round(E.T / h)} steps"), msg
 
 
 def steps_of(E: Explorer) -> list[float]:
