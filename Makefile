@@ -99,9 +99,9 @@ BOOK_LOG  := _build/book-tests.log
 # The chapters, longest first as benchmarks/bench_notebooks.py measured them, except that the
 # shortest comes second: the first worker runs it after the longest while the second worker
 # takes the next two. tests/test_notebooks_clean.py checks that this lists every chapter.
-NOTEBOOKS := 07_gallery 01_feedback_linearization 06_simulation 08_your_own_system \
-             05_grizzle_test 03_main_theorem 04_example_scheme 02_discretization_maps \
-             09_sampled_data 10_higher_order 11_forward_flatness
+NOTEBOOKS := 09_sampled_data 01_feedback_linearization 07_gallery 10_higher_order \
+             11_forward_flatness 06_simulation 08_your_own_system 05_grizzle_test \
+             03_main_theorem 04_example_scheme 02_discretization_maps
 
 test: venv mathjax chromium
 	rm -rf _build $(EXECUTED)
