@@ -28,6 +28,13 @@ NB_TIMEOUT ?= 600
 
 .PHONY: venv mathjax chromium book test lab clean
 
+# One BLAS thread per process: the book's linear algebra is on small matrices, where OpenBLAS's
+# threads only wait on each other, and `make test` already runs two processes on the two cores.
+# Measured on the widget test's grid for one system (tests/test_widgets.py, "two masses", twice
+# each, the machine loaded): 3.0-4.4 s of CPU with one thread against 6.2-6.5 s with the default.
+test book: export OPENBLAS_NUM_THREADS ?= 1
+test book: export OMP_NUM_THREADS ?= 1
+
 venv: $(STAMP)
 
 # Reinstall only when the package metadata or the pins change. The install goes through uv

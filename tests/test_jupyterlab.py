@@ -42,10 +42,12 @@ import fldisc as fd
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK = "06_simulation.ipynb"
 
-#: Milliseconds: a generous bound on each wait (a passing run on an idle machine takes a few s).
-STARTUP_S = 180
-RUN_ALL_MS = 420_000
-UPDATE_MS = 180_000
+#: Bounds on each wait, never reached by a passing run: the server's start (s), running every
+#: cell of the chapter (ms: well under a minute on an idle machine, minutes beside another
+#: `make test` and other work on two cores) and one update of the explorer (ms).
+STARTUP_S = 300
+RUN_ALL_MS = 900_000
+UPDATE_MS = 300_000
 
 #: The h the test types into the explorer's readout, and the scheme button it presses.
 NEW_H = 0.05
