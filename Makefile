@@ -70,11 +70,6 @@ chromium:
 	  echo "      tests/test_browser.py will be skipped (install Debian's chromium to run it)"; \
 	fi
 
-# A clean _build means a clean execution cache: every notebook is executed afresh.
-book: venv mathjax
-	rm -rf _build
-	$(VENV)/bin/jupyter-book build . -W -n --keep-going
-	@echo "Book built: _build/html/index.html"
 
 # The notebooks live, as a Jupyter reader sees them: JupyterLab with jupyterlab-myst (the lab
 # extra, part of dev), so that {cite}, {doc} and {numref} render; the kernel is .venv's Python.
@@ -110,12 +105,27 @@ NOTEBOOKS := 09_sampled_data 01_feedback_linearization 07_gallery 10_higher_orde
              11_forward_flatness 06_simulation 08_your_own_system 05_grizzle_test \
              03_main_theorem 04_example_scheme 02_discretization_maps
 
-test: venv mathjax chromium
-	rm -rf _build $(EXECUTED)
-	mkdir -p $(EXECUTED) _build
-	cp -a book _config.yml _toc.yml $(EXECUTED)/
+# Copies the sources into $(EXECUTED) and executes every chapter there, keeping the outputs.
+EXECUTE = mkdir -p $(EXECUTED) && cp -a book _config.yml _toc.yml $(EXECUTED)/ && \
 	$(PYTEST) -n 2 --nbmake --overwrite --nbmake-timeout=$(NB_TIMEOUT) \
 	  $(patsubst %,$(EXECUTED)/book/%.ipynb,$(NOTEBOOKS))
+
+# A clean _build means a clean execution: every notebook is executed afresh, by nbmake on both
+# cores in a copy of the sources (as `make test` does, below), and the book is built from that
+# copy with execution off (its _config.yml says so; MathJax is reached through a link).
+book: venv mathjax
+	rm -rf _build $(EXECUTED)
+	$(EXECUTE)
+	sed -i 's/^\(  *\)execute_notebooks: force$$/\1execute_notebooks: "off"/' $(EXECUTED)/_config.yml
+	grep -q 'execute_notebooks: "off"' $(EXECUTED)/_config.yml
+	ln -s $(CURDIR)/_mathjax $(EXECUTED)/_mathjax
+	$(VENV)/bin/jupyter-book build $(EXECUTED) --path-output . -W -n --keep-going
+	@echo "Book built: _build/html/index.html"
+
+test: venv mathjax chromium
+	rm -rf _build $(EXECUTED)
+	$(EXECUTE)
+	mkdir -p _build
 	$(PYTEST) --executed-book=$(EXECUTED) -m book tests > $(BOOK_LOG) 2>&1 & book=$$!; \
 	$(PYTEST) -n 2 --dist loadfile -m "not book" tests fldisc; others=$$?; \
 	wait $$book; book=$$?; \
