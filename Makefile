@@ -28,13 +28,26 @@ NB_TIMEOUT ?= 600
 
 .PHONY: venv mathjax chromium book test lab clean
 
+# One BLAS thread per process: the book's linear algebra is on small matrices, where OpenBLAS's
+# threads only wait on each other, and `make test` already runs two processes on the two cores.
+# Measured on the widget test's grid for one system (tests/test_widgets.py, "two masses", twice
+# each, the machine loaded): 3.0-4.4 s of CPU with one thread against 6.2-6.5 s with the default.
+test book: export OPENBLAS_NUM_THREADS ?= 1
+test book: export OMP_NUM_THREADS ?= 1
+
 venv: $(STAMP)
 
-# Reinstall only when the package metadata or the pins change.
+# Reinstall only when the package metadata or the pins change. The install goes through uv
+# (from PyPI, pinned in constraints.txt, into the venv itself): the same pinned packages as pip
+# installs, in about a tenth of pip's time. Where uv cannot be installed, pip does it all.
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
-	$(VPY) -m pip install --upgrade pip
-	$(VPY) -m pip install -c constraints.txt -e '.[dev]'
+	if $(VPY) -m pip install -q -c constraints.txt uv; then \
+	  $(VPY) -m uv pip install --python $(VPY) -c constraints.txt -e '.[dev]'; \
+	else \
+	  $(VPY) -m pip install --upgrade pip && \
+	  $(VPY) -m pip install -c constraints.txt -e '.[dev]'; \
+	fi
 	touch $@
 
 mathjax: $(MATHJAX_STAMP)
@@ -57,11 +70,6 @@ chromium:
 	  echo "      tests/test_browser.py will be skipped (install Debian's chromium to run it)"; \
 	fi
 
-# A clean _build means a clean execution cache: every notebook is executed afresh.
-book: venv mathjax
-	rm -rf _build
-	$(VENV)/bin/jupyter-book build . -W -n --keep-going
-	@echo "Book built: _build/html/index.html"
 
 # The notebooks live, as a Jupyter reader sees them: JupyterLab with jupyterlab-myst (the lab
 # extra, part of dev), so that {cite}, {doc} and {numref} render; the kernel is .venv's Python.
@@ -71,26 +79,58 @@ LAB_ARGS ?=
 lab: venv
 	$(VENV)/bin/jupyter lab --notebook-dir=book $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
-# Every notebook is executed once. `make test` runs in three phases, each failing fast:
+# Every notebook is executed once. `make test` runs in two phases, the first failing fast:
 #   1. nbmake executes every notebook of a copy of the sources (.executed/: nbmake collects
 #      nothing under a _build folder), two at a time (pytest-xdist), keeping their outputs there
-#      (--overwrite touches only the copy);
-#   2. tests/test_book_build.py builds the book from that copy without executing it again
-#      (--executed-book), with warnings as errors, into _build/html;
-#   3. the unit, property-based and browser tests and the doctests of fldisc/ (--doctest-modules,
-#      set in pyproject.toml) read that build (--built-book), on two workers; --dist loadfile
-#      keeps each test file on one worker (the browser test opens Chromium once).
+#      (--overwrite touches only the copy). The chapters go in the order of NOTEBOOKS: longest
+#      first, so that no long one starts last (xdist gives each worker its next chapter in
+#      advance: the first worker takes the first two, the second the next two, and so on).
+#   2. Two runs side by side, so that neither core waits:
+#      - the tests marked `book` (tests/conftest.py: those that read the rendered book, among
+#        them the browser test) build the book from that copy without executing it again
+#        (--executed-book), with warnings as errors, into _build/html, and read it; their
+#        output goes to _build/book-tests.log and is printed when they end;
+#      - every other test: the unit, property-based and JupyterLab tests and the doctests of
+#        fldisc/ (--doctest-modules, set in pyproject.toml), on two workers; --dist loadfile
+#        keeps each test file, and its session fixtures, on one worker.
 # Screenshots of every page land in _build/screenshots/.
-EXECUTED := .executed
-PYTEST   := $(VPY) -m pytest -p no:cacheprovider
+EXECUTED  := .executed
+PYTEST    := $(VPY) -m pytest -p no:cacheprovider
+BOOK_LOG  := _build/book-tests.log
+
+# The chapters, longest first as benchmarks/bench_notebooks.py measured them, except that the
+# shortest comes second: the first worker runs it after the longest while the second worker
+# takes the next two. tests/test_notebooks_clean.py checks that this lists every chapter.
+NOTEBOOKS := 09_sampled_data 01_feedback_linearization 07_gallery 10_higher_order \
+             11_forward_flatness 06_simulation 08_your_own_system 05_grizzle_test \
+             03_main_theorem 04_example_scheme 02_discretization_maps
+
+# Copies the sources into $(EXECUTED) and executes every chapter there, keeping the outputs.
+EXECUTE = mkdir -p $(EXECUTED) && cp -a book _config.yml _toc.yml $(EXECUTED)/ && \
+	$(PYTEST) -n 2 --nbmake --overwrite --nbmake-timeout=$(NB_TIMEOUT) \
+	  $(patsubst %,$(EXECUTED)/book/%.ipynb,$(NOTEBOOKS))
+
+# A clean _build means a clean execution: every notebook is executed afresh, by nbmake on both
+# cores in a copy of the sources (as `make test` does, below), and the book is built from that
+# copy with execution off (its _config.yml says so; MathJax is reached through a link).
+book: venv mathjax
+	rm -rf _build $(EXECUTED)
+	$(EXECUTE)
+	sed -i 's/^\(  *\)execute_notebooks: force$$/\1execute_notebooks: "off"/' $(EXECUTED)/_config.yml
+	grep -q 'execute_notebooks: "off"' $(EXECUTED)/_config.yml
+	ln -s $(CURDIR)/_mathjax $(EXECUTED)/_mathjax
+	$(VENV)/bin/jupyter-book build $(EXECUTED) --path-output . -W -n --keep-going
+	@echo "Book built: _build/html/index.html"
 
 test: venv mathjax chromium
 	rm -rf _build $(EXECUTED)
-	mkdir -p $(EXECUTED)
-	cp -a book _config.yml _toc.yml $(EXECUTED)/
-	$(PYTEST) -n 2 --nbmake --overwrite --nbmake-timeout=$(NB_TIMEOUT) $(EXECUTED)/book
-	$(PYTEST) --executed-book=$(EXECUTED) tests/test_book_build.py
-	$(PYTEST) -n 2 --dist loadfile --built-book tests fldisc
+	$(EXECUTE)
+	mkdir -p _build
+	$(PYTEST) --executed-book=$(EXECUTED) -m book tests > $(BOOK_LOG) 2>&1 & book=$$!; \
+	$(PYTEST) -n 2 --dist loadfile -m "not book" tests fldisc; others=$$?; \
+	wait $$book; book=$$?; \
+	echo; echo "== the tests that read the rendered book ($(BOOK_LOG)) =="; cat $(BOOK_LOG); \
+	test $$others = 0 && test $$book = 0
 
 clean:
 	rm -rf _build .executed .pytest_cache .hypothesis .jupyter_cache *.egg-info _mathjax
