@@ -58,7 +58,7 @@ def test_linearizations_maps_and_schemes_are_equal_only_to_themselves():
     assert again != first and again == again and hash(again) != hash(first)
     R1, R2 = fd.AffineMap(0, 1, "forward"), fd.AffineMap(0, 1, "forward")
     assert R1 != R2 and R1 == R1 and fd.forward_euler_map() != fd.forward_euler_map()
-    s1, s2 = (fd.fl_discretization(P, first, R1, h) for _ in range(2))
+    s1, s2 = (fd.fl_discretization(first, R1, h) for _ in range(2))
     assert s1 != s2 and s1 == s1
     e1, e2 = fd.euler_discretization(P, h), fd.euler_discretization(P, h)
     assert e1 != e2 and e1 == e1

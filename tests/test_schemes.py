@@ -164,7 +164,7 @@ def test_fl_discretization_needs_a_theta_map_and_a_linearization(paper):
     p, q = sp.symbols("p q")
     other = fd.DiscretizationMap([p], [p + q + q**2], [p], [q], name="quadratic")
     with pytest.raises(InvalidInputError, match="θ-family"):
-        fd.fl_discretization(other, h)
+        fd.fl_discretization(paper.linearization, other, h)
     with pytest.raises(InvalidInputError, match="Linearization"):
         fd.fl_discretization(paper.extended, fd.forward_euler_map(), h)
 

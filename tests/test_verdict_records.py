@@ -72,7 +72,7 @@ def test_grizzle_steps_and_witness(method):
 
 def test_grizzle_steps_of_a_linearizable_scheme():
     ex = fd.examples.paper_example()
-    lifted = fd.grizzle_test(fd.fl_discretization(ex.extended, ex.linearization, fd.forward_euler_map(), h))
+    lifted = fd.grizzle_test(fd.fl_discretization(ex.linearization, fd.forward_euler_map(), h))
     assert lifted and all(type(s) is fd.Step and s.test == "grizzle" for s in lifted.steps)
     assert [len(s.D_next) for s in lifted.steps] == [s.dim_next for s in lifted.steps] == [2, 4, 5]
     assert all(s.involutive for s in lifted.steps) and lifted.witness is None
