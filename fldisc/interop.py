@@ -231,8 +231,6 @@ def discrete_to_control(dsys: DiscreteSystem, params=None, name: str | None = No
 def _law_function(dsys: DiscreteSystem, controller, hv: float, owner: str):
     """(t, ξ, params) ↦ μ: the controller as ``fd.simulate`` applies it on ``dsys`` at the step
     hv, with ``params`` the parameter values {name: value} of the call."""
-    from .simulation.laws import resolve, uses_scheme_feedback
-
     law = resolve(dsys, controller, owner)
     if law.kind == "callable":
         def apply(t, xi, params):

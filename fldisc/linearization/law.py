@@ -4,6 +4,7 @@ gains of linear laws as read-only float arrays (:func:`gain_array`)."""
 from __future__ import annotations
 
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -12,7 +13,9 @@ from .._frozen import Frozen
 from .._sym import as_matrix
 from ..errors import DimensionError, InvalidInputError, NonFiniteError
 from ..numeric import compile_matrix
-from .transform import Linearization
+
+if TYPE_CHECKING:  # annotations only: transform builds laws, so it imports this module
+    from .transform import Linearization
 
 
 def gain_array(K, m: int | None = None, n: int | None = None, owner="LinearLaw") -> np.ndarray:
@@ -133,8 +136,8 @@ class FeedbackLaw(Frozen):
     [-7.236, -1.818]
     """
 
-    def __init__(self, lin: Linearization, K, params=None):
-        if not isinstance(lin, Linearization):
+    def __init__(self, lin: "Linearization", K, params=None):
+        if not callable(getattr(lin, "numeric", None)) or not hasattr(lin, "phi"):
             raise InvalidInputError(f"FeedbackLaw: expected a Linearization, got {type(lin).__name__}")
         s = lin.system
         self.linearization = lin

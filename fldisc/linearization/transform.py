@@ -23,6 +23,7 @@ from ..verdict import Verdict
 from .formulas import (FLOAT_CAVEAT, Degree, bound_text, check_at_points, closed_loop_degree,
                        determinant, field_residual, grid_size, is_rational_data, mat_add, mat_mul,
                        numeric_matrix, schwartz_zippel)
+from .law import FeedbackLaw
 from .numeric_side import CompiledLinearization, LinearizationNumeric
 from .static import brunovsky
 
@@ -600,8 +601,6 @@ class Linearization(Frozen):
         >>> law(ex.x0).round(4).tolist()
         [-1.3236, -0.1818]
         """
-        from .law import FeedbackLaw
-
         return FeedbackLaw(self, K, params)
 
     def __repr__(self) -> str:

@@ -35,7 +35,8 @@ from functools import cached_property
 import numpy as np
 import sympy as sp
 
-from ..errors import (DimensionError, InvalidInputError, NonFiniteError, SingularPointError)
+from ..errors import DimensionError, InvalidInputError, NonFiniteError, SingularPointError
+from ..linearization import gain_array
 from ..systems import ControlAffineSystem
 from ._linear_side import ChainInput, CompiledLinearForm, require_lifting, subs_vector, velocity
 from .discrete import DiscreteSystem, SchemeNumeric, check_step, suffixed
@@ -373,8 +374,6 @@ class TwoStepScheme(TwoStepChecks, CompiledLinearForm, DiscreteSystem):
         >>> law(ab2.start(ex.x0, ex.controller(ex.x0))).shape
         (2,)
         """
-        from ..linearization import gain_array
-
         K = gain_array(K, self.m, self.n_base, f"{self.name}: linear_law")
         hv = self.step_size(h) if self.is_implicit or h is not None else None
         num, n = self.numeric(params, hv), self.n_base

@@ -22,7 +22,7 @@ they do on a loop (the model, or the digital loop on the plant).
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve_discrete_are
+from scipy.linalg import solve_continuous_are, solve_discrete_are
 
 from ..errors import DimensionError, InvalidInputError, NonFiniteError
 from ..schemes import FLScheme, step_value
@@ -197,8 +197,6 @@ def lqr_gain(lin, Q, R) -> np.ndarray:
     >>> np.round(K[1, 3:], 3).tolist()
     [-10.0, -10.954]
     """
-    from scipy.linalg import solve_continuous_are
-
     n, m = lin.system.n, lin.system.m
     Qm, Rm = _weights(Q, R, n, m)
     A, B = np.array(lin.A, float), np.array(lin.B, float)

@@ -26,6 +26,7 @@ from ..errors import DimensionError, DomainError, InvalidInputError, NonFiniteEr
 from ..flows import (REF_ATOL, REF_RTOL, Paced, Stalled, boundary_text, check_domain, domain_events,
                      exact_step, flow, stall_text)
 from ..linearization import FeedbackLaw, Linearization
+from ..numeric import compile_matrix
 from ..schemes import DiscreteSystem
 from ..systems import ControlAffineSystem, ExtendedSystem
 from .inputs import check_initial, initial
@@ -369,8 +370,6 @@ def _digital_parts(sys):
     """(plant, plant-input function, compensator step) of an extended system, else None."""
     if not isinstance(sys, ExtendedSystem):
         return None
-    from ..numeric import compile_matrix
-
     c, plant = sys.compensator, sys.base
     u_fun = compile_matrix(sys.plant_input, sys.x, sys.u, sys.params)
     w_rate = compile_matrix(c.gamma + c.delta * sp.Matrix(c.mu), sys.x, sys.u, sys.params) if c.q else None
