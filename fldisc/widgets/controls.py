@@ -167,8 +167,26 @@ def pretty_expr(expr) -> str:
     return text
 
 
-def _step_symbol(system) -> sp.Symbol:
-    """A positive symbol for the symbolic step that is not one of ``system``'s symbols."""
+def step_symbol(system) -> sp.Symbol:
+    """A positive symbol for the symbolic step that is not one of ``system``'s symbols.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        The system whose states, inputs and parameters the step must not collide with.
+
+    Returns
+    -------
+    sympy.Symbol
+        The first free name of h, h_, h_step and dt (a Dummy when all four are taken).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.widgets.controls import step_symbol
+    >>> step_symbol(fd.examples.unicycle().system), step_symbol(fd.examples.lander().system)
+    (h, h_)
+    """
     taken = {str(s) for s in (*system.x, *system.u, *system.params)}
     for name in ("h", "h_", "h_step", "dt"):
         if name not in taken:
@@ -192,8 +210,26 @@ def _nice_up(x: float) -> float:
     return 10.0 ** (e + 1)  # pragma: no cover
 
 
-def _chains(lin) -> list[tuple[int, int]]:
-    """(start, length) of each chain of the linearization, in the order of Φ."""
+def chains(lin) -> list[tuple[int, int]]:
+    """(start, length) of each chain of the linearization, in the order of Φ.
+
+    Parameters
+    ----------
+    lin : Linearization
+        A linearization, with one relative degree per chain.
+
+    Returns
+    -------
+    list of (int, int)
+        For chain j, the index of its first coordinate in z = Φ(ξ) and its length r_j.
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.widgets.controls import chains
+    >>> chains(fd.examples.pvtol().linearization)
+    [(0, 4), (4, 4)]
+    """
     out, start = [], 0
     for r in lin.relative_degrees:
         out.append((start, r))
@@ -208,7 +244,7 @@ def _base_gain(example) -> tuple[np.ndarray, np.ndarray]:
     lin = example.linearization
     K = np.array(example.controller.gain, dtype=float)
     base, k0 = K.copy(), np.ones(len(K))
-    for j, (start, _) in enumerate(_chains(lin)):
+    for j, (start, _) in enumerate(chains(lin)):
         lead = -K[j, start]
         if lead > 0:
             base[j] = K[j] / lead
@@ -344,5 +380,5 @@ def controls_for(example, T: float | None = None) -> dict[str, Control]:
     return out
 
 
-__all__ = ["Control", "H_STEP", "MAX_STEPS", "SCHEMES", "SCHEME_KINDS", "controls_for", "forward_bound", "gain_matrix",
-           "pretty_expr", "pretty_name"]
+__all__ = ["Control", "H_STEP", "MAX_STEPS", "SCHEMES", "SCHEME_KINDS", "chains", "controls_for", "forward_bound", "gain_matrix",
+           "pretty_expr", "pretty_name", "step_symbol"]

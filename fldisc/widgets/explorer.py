@@ -22,14 +22,18 @@ import math
 import numbers
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from html import escape
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from .. import plots
+from ..examples import Example, paper_example
 from ..errors import DivergenceError, DomainError, FldiscError, InvalidInputError, SingularPointError
 from ..simulation import LinearLaw, largest_stable_step, simulate
 from . import messages
-from .controls import MAX_STEPS, SCHEME_KINDS, SCHEMES, _step_symbol, controls_for, forward_bound, gain_matrix
+from .controls import MAX_STEPS, SCHEME_KINDS, SCHEMES, controls_for, forward_bound, gain_matrix, step_symbol
+from .ui import build_ui
 
 #: Tolerances of the explorer's reference (the continuous loop): far below the errors it shows.
 WIDGET_RTOL, WIDGET_ATOL = 1e-10, 1e-12
@@ -86,10 +90,32 @@ class View:
         return self.message is None
 
 
-def _require_linearizable(example, owner: str = "explorer"):
-    """InvalidInputError, saying why, for an Example without a linearization (or not an Example)."""
-    from ..examples import Example
+def require_linearizable(example, owner: str = "explorer") -> None:
+    """Check that ``example`` is an Example with a linearization, for an explorer to show.
 
+    Parameters
+    ----------
+    example : object
+        What the caller was given.
+    owner : str, optional
+        The name of the caller, which the message starts with.
+
+    Raises
+    ------
+    InvalidInputError
+        For an object that is not an :class:`fldisc.examples.Example`, or an Example that is not
+        feedback linearizable (the message says why, from the example's notes).
+
+    Examples
+    --------
+    >>> import fldisc as fd
+    >>> from fldisc.widgets.explorer import require_linearizable
+    >>> require_linearizable(fd.examples.unicycle())
+    >>> require_linearizable("unicycle", "demo")
+    Traceback (most recent call last):
+    ...
+    fldisc.errors.InvalidInputError: demo: expected an fldisc.examples.Example, got str
+    """
     if not isinstance(example, Example):
         raise InvalidInputError(f"{owner}: expected an fldisc.examples.Example, got {type(example).__name__}")
     if not example.is_linearizable:
@@ -149,13 +175,13 @@ class Explorer:
     """
 
     def __init__(self, example, T: float | None = None, draw: bool = True):
-        _require_linearizable(example, "Explorer")
+        require_linearizable(example, "Explorer")
         self.example = example
         self.T = float(example.T if T is None else T)
         if not (math.isfinite(self.T) and self.T > 0):
             raise InvalidInputError(f"Explorer: the horizon T = {T!r} is not a positive number")
         ext = example.extended
-        self.H = _step_symbol(ext)
+        self.H = step_symbol(ext)
         self.schemes = {name: example.scheme(kind, self.H) for name, kind in SCHEME_KINDS.items()}
         self.controls = controls_for(example, self.T)
         self.defaults = {key: c.default for key, c in self.controls.items()}
@@ -216,14 +242,36 @@ class Explorer:
         """
         return gain_matrix(self.example, [values[k] for k in self.gain_keys])
 
-    def _reference(self, x0: tuple, K: np.ndarray, t: np.ndarray):
+    def reference(self, x0: tuple, K: np.ndarray, t: np.ndarray):
         """The continuous closed loop under v = Kz from x0 at the times t, or None (not defined on
-        [0, T]: it diverged, reached the singular set or left the domain). Cached by (x0, K)."""
+        [0, T]: it diverged, reached the singular set or left the domain). Cached by (x0, K).
+
+        Parameters
+        ----------
+        x0 : tuple of float
+            The initial state ξ(0) of the extended system.
+        K : numpy.ndarray
+            The gain of the law v = Kz.
+        t : numpy.ndarray
+            Increasing times in [0, T].
+
+        Returns
+        -------
+        numpy.ndarray or None
+            ξ(t), one row per time (None when the loop is not defined up to t[-1]).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import fldisc as fd
+        >>> E = fd.widgets.explorer(fd.examples.paper_example())
+        >>> x0, K = tuple(E.example.x0), E.gain(E.defaults)
+        >>> bool(np.allclose(E.reference(x0, K, np.array([0.0, 1.0]))[0], x0))
+        True
+        """
         key = (x0, K.tobytes())
         sol = self._refs.get(key)
         if sol is None:
-            from scipy.integrate import solve_ivp
-
             rhs = self.example.linearization._closed_rhs
             kv, pv = tuple(K.ravel().tolist()), self.pv
 
@@ -348,7 +396,7 @@ class Explorer:
         except FldiscError as exc:
             return View(v, h, message=f"The {scheme} loop could not be run: {exc}")
         info = {}
-        ref = self._reference(x0, K, traj.t)
+        ref = self.reference(x0, K, traj.t)
         error = None
         if ref is None:
             info["note"] = "no error: the continuous loop has no solution on [0, T] from this state"
@@ -440,10 +488,8 @@ class Explorer:
         """
         if view.ok and view.figure is not None:
             return plots.explorer_png(view.figure), None
-        import html
-
         return None, ("<div style='padding:1em;background:#fff4e5;border:1px solid #e0a040'>"
-                      f"{html.escape(view.message or 'no figure (draw=False)')}</div>")
+                      f"{escape(view.message or 'no figure (draw=False)')}</div>")
 
     # --- the widget -----------------------------------------------------------------------------
     def widget(self):
@@ -461,8 +507,6 @@ class Explorer:
         ('VBox', ['h', 'h_0', 'k1', 'scheme', 'v'])
         """
         if self._ui is None:
-            from .ui import build_ui
-
             self._ui = build_ui(self)
             self.refresh()
         return self._ui["box"]
@@ -563,10 +607,8 @@ def explorer(example=None, T: float | None = None) -> Explorer:
     fldisc.errors.InvalidInputError: Explorer: cart-pole is not feedback linearizable, ...
     """
     if example is None:
-        from ..examples import paper_example
-
         example = paper_example()
     return Explorer(example, T)
 
 
-__all__ = ["Explorer", "View", "WIDGET_ATOL", "WIDGET_BOUND", "WIDGET_RTOL", "explorer"]
+__all__ = ["Explorer", "View", "WIDGET_ATOL", "WIDGET_BOUND", "WIDGET_RTOL", "explorer", "require_linearizable"]

@@ -8,8 +8,9 @@ import math
 import re
 
 import numpy as np
+import sympy as sp
 
-from .controls import _chains, pretty_expr, pretty_name
+from .controls import chains, pretty_expr, pretty_name
 
 
 def state_text(example, x0) -> str:
@@ -160,8 +161,6 @@ def _detail(failure) -> str:
 
 def _pretty_factors(text: str, lin) -> str:
     """``text`` with each factor of the singular set, as sympy prints it, in the book's notation."""
-    import sympy as sp
-
     for f in lin.singular_set:
         text = text.replace(sp.sstr(f), pretty_expr(f))
     return text
@@ -171,7 +170,7 @@ def _unstable_chains(example, K) -> list[int]:
     """The chains (1-based) whose block of A + BK has an eigenvalue with Re λ ≥ 0."""
     lin = example.linearization
     M = np.array(lin.A, float) + np.array(lin.B, float) @ np.asarray(K, float)
-    return [j + 1 for j, (s, r) in enumerate(_chains(lin))
+    return [j + 1 for j, (s, r) in enumerate(chains(lin))
             if np.any(np.linalg.eigvals(M[s:s + r, s:s + r]).real >= 0)]
 
 

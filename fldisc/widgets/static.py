@@ -26,6 +26,7 @@ indices ``k``; time is t = k·h.
 from __future__ import annotations
 
 import hashlib
+import heapq
 import html
 import json
 import math
@@ -35,11 +36,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..examples import paper_example
 from ..plots import CONTROL_COLORS, ERROR_COLOR, STATE_COLORS
 from ..simulation import LinearLaw, simulate
 from . import messages
 from .controls import SCHEMES, pretty_name
-from .explorer import WIDGET_BOUND, Explorer, _require_linearizable
+from .explorer import WIDGET_BOUND, Explorer, require_linearizable
 from .points import initial_states, is_regular
 
 HERE = Path(__file__).parent
@@ -122,8 +124,6 @@ def kept_points(columns: np.ndarray, points: int, tol: float = 2.5e-3) -> np.nda
     >>> len(k) <= 151, int(k[0]), int(k[-1]), bool(np.mean(k < 200) > 0.5)
     (True, 0, 1000, True)
     """
-    import heapq
-
     Y = np.asarray(columns, float)
     L = len(Y)
     if L <= points + 1:
@@ -218,7 +218,7 @@ class StaticExplorer:
 
     def __init__(self, example, hs=None, x0s=None, schemes=SCHEMES, T: float | None = None, points: int = 150,
                  digits: int = 4):
-        _require_linearizable(example, "static_explorer")
+        require_linearizable(example, "static_explorer")
         self.example = example
         self.explorer = E = Explorer(example, T, draw=False)
         self.T = E.T
@@ -294,7 +294,7 @@ class StaticExplorer:
                                                           E.gain_keys)
             if keep >= 2:  # a trajectory to draw: the whole run, or the part before the failure
                 t, x, u = traj.t[:keep], traj.x[r, :keep], traj.u[r, :keep - 1]
-                ref = E._reference(tuple(X0[r].tolist()), self.K, traj.t)
+                ref = E.reference(tuple(X0[r].tolist()), self.K, traj.t)
                 err = None if ref is None else np.linalg.norm(x - ref[:keep], axis=1)
                 run.update(t=t, x=x, u=u, error=err)
             self.runs[si][i][hi] = run
@@ -451,8 +451,6 @@ def static_explorer(example=None, hs=None, x0s=None, schemes=SCHEMES, T: float |
     True
     """
     if example is None:
-        from ..examples import paper_example
-
         example = paper_example()
     return StaticExplorer(example, hs, x0s, schemes, T, points)
 
