@@ -6,8 +6,8 @@ import sympy as sp
 
 import fldisc as fd
 from fldisc.errors import InvalidInputError, ParameterError, RelativeDegreeError
-from fldisc.flatness import (FlatCompensator, check_flat_output, flat_compensator, flatness_table,
-                             prolong, zoh_model)
+from fldisc.examples import flatness_table
+from fldisc.flatness import FlatCompensator, check_flat_output, flat_compensator, prolong, zoh_model
 
 
 def _unicycle():

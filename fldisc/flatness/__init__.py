@@ -26,8 +26,9 @@ point), ``pointwise`` and ``dual`` (the two sequences), ``decide`` (:func:`forwa
 the verdict from the dimensions); on top of the test, ``shifts`` (forward shifts and their
 Jacobians), ``straighten`` (first integrals of a distribution), ``flat_output`` (checking and
 finding a flat output), ``prolong`` (inputs delayed), ``compensator`` (the linearizing
-discrete-time compensator), ``zoh`` (the exact zero-order-hold model of a digital loop) and
-``table`` (the verdicts for every scheme of the book). Their public names are exported here.
+discrete-time compensator) and ``zoh`` (the exact zero-order-hold model of a digital loop).
+Their public names are exported here. The verdicts for every scheme of the book, a study over the
+gallery, are :func:`fldisc.examples.flatness_table`.
 """
 
 from __future__ import annotations
@@ -39,13 +40,11 @@ from .prolong import Prolongation, prolong
 from .records import FlatnessStep, FlatnessVerdict
 from .shifts import RTOL, ShiftModel, explicit_scheme, forward_shifts, numeric_rank, output_matrix
 from .straighten import straighten
-from .table import FlatnessRow, FlatnessTable, book_schemes, flatness_table
 from .zoh import zoh_model
 
 __all__ = [
-    "FlatCompensator", "FlatOutputVerdict", "FlatnessRow", "FlatnessStep", "FlatnessTable",
-    "FlatnessVerdict", "METHODS", "Prolongation", "RTOL", "ShiftModel", "ShiftRank",
-    "book_schemes", "check_flat_output", "explicit_scheme", "find_flat_output",
-    "flat_compensator", "flat_output_of", "flatness_table", "forward_flatness_test",
+    "FlatCompensator", "FlatOutputVerdict", "FlatnessStep", "FlatnessVerdict", "METHODS",
+    "Prolongation", "RTOL", "ShiftModel", "ShiftRank", "check_flat_output", "explicit_scheme",
+    "find_flat_output", "flat_compensator", "flat_output_of", "forward_flatness_test",
     "forward_shifts", "numeric_rank", "output_matrix", "prolong", "straighten", "zoh_model",
 ]

@@ -1,6 +1,9 @@
 """The answer for every scheme of the book: Grizzle's verdict beside the forward-flatness
 verdict, the dimensions of the sequence and a flat output (:func:`flatness_table` over
-:func:`book_schemes`)."""
+:func:`book_schemes`).
+
+A study over the whole gallery, so it lives with the examples, above the tests it runs
+(:mod:`fldisc.grizzle`, :mod:`fldisc.flatness`)."""
 
 from __future__ import annotations
 
@@ -8,15 +11,13 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .. import examples
 from ..budget import Budget
 from ..errors import UndecidedError
+from ..flatness import find_flat_output, forward_flatness_test, zoh_model
 from ..grizzle import grizzle_test
 from ..schemes import euler_discretization
 from ..systems import ControlAffineSystem
-from .decide import forward_flatness_test
-from .flat_output import find_flat_output
-from .zoh import zoh_model
+from .catalog import gallery
 
 __all__ = ["FlatnessRow", "FlatnessTable", "book_schemes", "flatness_table"]
 
@@ -80,12 +81,12 @@ def book_schemes():
 
     Examples
     --------
-    >>> from fldisc.flatness import book_schemes
-    >>> [label for label, *_ in book_schemes()][:3]
+    >>> import fldisc as fd
+    >>> [label for label, *_ in fd.examples.book_schemes()][:3]
     ['paper Example 1: Euler, plant', 'paper Example 1: Euler, extended', 'paper Example 1: lifted forward']
     """
     rows = []
-    for name, ex in examples.gallery().items():
+    for name, ex in gallery().items():
         pv, out = dict(ex.params), [ex.outputs] if ex.outputs else []
         known = set(ex.system.x) | set(ex.system.params)
         plant_out = [y for y in out if sp.Matrix(y).free_symbols <= known]
@@ -135,9 +136,8 @@ def flatness_table(schemes=None, progress=None, timeout=None) -> FlatnessTable:
     Examples
     --------
     >>> import fldisc as fd
-    >>> from fldisc.flatness import flatness_table
     >>> ex = fd.examples.unicycle()
-    >>> t = flatness_table([("unicycle plant", fd.euler_discretization(ex.system, ex.h), {}, [])])
+    >>> t = fd.examples.flatness_table([("unicycle plant", fd.euler_discretization(ex.system, ex.h), {}, [])])
     >>> r = t.rows[0]
     >>> r.grizzle, r.forward_flat, r.dims, r.flat_output, r.degrees
     (False, True, (1, 3), (x, y), (2, 2))
@@ -182,7 +182,7 @@ class FlatnessTable:
 
     Examples
     --------
-    >>> from fldisc.flatness import FlatnessRow, FlatnessTable
+    >>> from fldisc.examples import FlatnessRow, FlatnessTable
     >>> t = FlatnessTable((FlatnessRow("s", 1, 1, True, True, True, (1,), None, None),))
     >>> t["s"].dims, "<table" in t._repr_html_()
     ((1,), True)
