@@ -24,7 +24,12 @@ The checks:
     its reason);
 (c) no import of another module's private name (``from .base import _helper``); importing a
     private *module* (``from .. import _sym``) is fine, since its public names are shared within
-    the package by design;
+    the package by design; and no use of another module's private attribute: ``obj._name`` (or
+    ``getattr(obj, "_name")``) in a module that does not define ``_name`` itself (a def, a class,
+    an assignment in a class body or at module level, ``self._name = ...``,
+    ``object.__setattr__(self, "_name", ...)``, any other assignment of ``x._name`` in it, or a
+    ``__slots__`` entry), except on ``self`` and ``cls`` and for the third-party private API of
+    ``FOREIGN_PRIVATE`` (each with its reason);
 (d) no cycle among fldisc's modules. Importing ``fldisc.a.b`` runs ``fldisc/a/__init__.py``
     first, so such an import is an arrow to the package ``fldisc.a`` too (unless the importer is
     inside ``fldisc.a``: a package's own modules are loaded while it loads). Imports under
@@ -66,6 +71,12 @@ OPTIONAL = {
     "PIL": "Pillow, which only writes the explorer's PNG frames (comes with matplotlib)",
     "casadi": "a competitor in the benchmarks, an optional extra",
     "IPython": "display of widgets and HTML, present only in a kernel",
+}
+
+#: Private attributes of other libraries' objects that fldisc must use, and why.
+FOREIGN_PRIVATE = {
+    "_repr_mimebundle_": "IPython's display protocol, public by convention despite its underscore: the "
+                         "explorer shows itself through its ipywidgets box's own bundle",
 }
 
 #: (module, function) pairs allowed to call importlib.import_module or __import__, and why.
@@ -177,6 +188,70 @@ def dynamic_imports_of(name: str):
             if (isinstance(f, ast.Attribute) and f.attr == "import_module") or (
                     isinstance(f, ast.Name) and f.id in ("__import__", "import_module")):
                 yield node.lineno, function
+
+
+def is_private(attr: str) -> bool:
+    """Whether ``attr`` is private: a leading underscore, and not a dunder such as ``__init__``."""
+    return attr.startswith("_") and not (attr.startswith("__") and attr.endswith("__"))
+
+
+def is_own(node: ast.expr) -> bool:
+    """Whether ``node`` is ``self`` or ``cls``, whose private attributes are the class's own."""
+    return isinstance(node, ast.Name) and node.id in ("self", "cls")
+
+
+def string_argument(call: ast.Call, index: int) -> str | None:
+    """The positional argument ``index`` of ``call`` when it is a string literal, else None."""
+    if len(call.args) > index and isinstance(call.args[index], ast.Constant):
+        value = call.args[index].value
+        return value if isinstance(value, str) else None
+    return None
+
+
+def defined_names(tree: ast.Module) -> set[str]:
+    """The names a module defines for itself: defs and classes at any depth, assignments at module
+    level or in a class body, attributes it assigns (``self._x = ...``, or its own mark on a
+    foreign object such as a matplotlib figure, by assignment, ``object.__setattr__`` or
+    ``setattr``) and the entries of ``__slots__``."""
+    names = set()
+    bodies = [tree.body] + [n.body for n in ast.walk(tree) if isinstance(n, ast.ClassDef)]
+    for body in bodies:
+        for stmt in body:
+            targets = stmt.targets if isinstance(stmt, ast.Assign) else (
+                [stmt.target] if isinstance(stmt, (ast.AnnAssign, ast.AugAssign)) else [])
+            for target in targets:
+                for n in ast.walk(target):
+                    if isinstance(n, ast.Name):
+                        names.add(n.id)
+                if isinstance(target, ast.Name) and target.id == "__slots__":
+                    names.update(c.value for c in ast.walk(stmt.value)
+                                 if isinstance(c, ast.Constant) and isinstance(c.value, str))
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            names.add(node.attr)
+        elif isinstance(node, ast.Call) and isinstance(node.func, (ast.Attribute, ast.Name)):
+            func = node.func.attr if isinstance(node.func, ast.Attribute) else node.func.id
+            if func in ("__setattr__", "setattr") and (name := string_argument(node, 1)):
+                names.add(name)
+    return names
+
+
+def private_attribute_uses(tree: ast.Module):
+    """(line, attribute) of every use of a private attribute the module does not define, on an
+    object other than ``self``/``cls``: ``obj._name`` or ``getattr``/``hasattr(obj, "_name")``."""
+    own = defined_names(tree) | set(FOREIGN_PRIVATE)
+    for node in sorted(ast.walk(tree), key=lambda n: getattr(n, "lineno", 0)):
+        if isinstance(node, ast.Attribute) and not is_own(node.value):
+            attr = node.attr
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+              and node.func.id in ("getattr", "hasattr") and node.args and not is_own(node.args[0])):
+            attr = string_argument(node, 1)
+        else:
+            continue
+        if attr and is_private(attr) and attr not in own:
+            yield node.lineno, attr
 
 
 IMPORTS = [imp for name in MODULES for imp in imports_of(name)]
@@ -305,6 +380,14 @@ def test_no_private_name_crosses_a_module():
     assert not wrong, "\n".join(wrong)
 
 
+def test_no_private_attribute_crosses_a_module():
+    wrong = [f"{module_path(name)}:{line}: {name} uses the private attribute {attr}, which it does not "
+             f"define; use (or add) a public name of the module that owns it"
+             for name, path in MODULES.items()
+             for line, attr in private_attribute_uses(ast.parse(path.read_text(encoding="utf-8")))]
+    assert not wrong, "\n".join(wrong)
+
+
 def test_no_import_cycle():
     graph = arrows()
     found = cycles(graph)
@@ -352,6 +435,35 @@ def test_an_import_of_a_submodule_loads_its_package_first():
     assert {"fldisc.simulation.laws", "fldisc.simulation"} <= graph["fldisc.interop"]
     assert "fldisc.linearization" not in graph["fldisc.linearization.outputs"]    # its own package
     assert "fldisc" not in graph["fldisc.interop"]
+
+
+PRIVATE_CASES = """
+import other
+
+class Box:
+    __slots__ = ("_slot",)
+    _shared = {}
+
+    def __init__(self, lin):
+        self._mine = lin._phi                     # 1: _phi belongs to another module
+        object.__setattr__(self, "_set", 1)
+
+    def _helper(self, other_box):
+        return other_box._mine, other_box._set, other_box._slot, Box._shared, self._anything
+
+def use(lin, nt, fig):
+    fig._mark = 1                                 # this module's own mark on a foreign object
+    getattr(lin, "_gain_law"), fig._mark          # 2: the same by name
+    getattr(lin, "_helper")                       # defined here: fine
+    lin.__class__, nt._repr_mimebundle_           # a dunder; an allowed foreign name
+    return other._private(lin)                    # 3: a module's private function
+"""
+
+
+def test_private_attribute_uses_flags_only_foreign_private_names():
+    found = [attr for _, attr in private_attribute_uses(ast.parse(PRIVATE_CASES))]
+    assert found == ["_phi", "_gain_law", "_private"]
+    assert {"_slot", "_shared", "_mine", "_set", "_helper", "_mark", "Box"} <= defined_names(ast.parse(PRIVATE_CASES))
 
 
 def test_layers_follow_the_contract():
