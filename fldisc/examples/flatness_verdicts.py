@@ -26,6 +26,11 @@ __all__ = ["FlatnessRow", "FlatnessTable", "book_schemes", "flatness_table"]
 class FlatnessRow:
     """One line of :func:`flatness_table`.
 
+    Parameters
+    ----------
+    scheme, n, m, grizzle, forward_flat, static, dims, flat_output, degrees, verdicts
+        The attributes below, in this order.
+
     Attributes
     ----------
     scheme : str
@@ -45,6 +50,12 @@ class FlatnessRow:
         The shifts each component needs (explicit schemes).
     verdicts : tuple
         (Grizzle's verdict, the forward-flatness verdict), not compared.
+
+    Examples
+    --------
+    >>> from fldisc.examples import FlatnessRow
+    >>> FlatnessRow("s", 1, 1, True, True, True, (1,), None, None).forward_flat
+    True
     """
 
     scheme: str
@@ -175,6 +186,10 @@ def _row(label, d, pv, candidates, at, budget):
 @dataclass(frozen=True)
 class FlatnessTable:
     """The rows of :func:`flatness_table`, shown as an HTML table in a notebook.
+
+    Parameters
+    ----------
+    rows : tuple of FlatnessRow
 
     Attributes
     ----------
