@@ -294,7 +294,7 @@ def test_the_digital_loop_degrades_with_one_warning(tmp_path, monkeypatch):
     monkeypatch.setenv("FLDISC_CACHE", str(tmp_path))
     with pytest.warns(E.CompilationWarning, match="exit status 1"):
         traj = fd.simulation.digital_loop(fd.euler_discretization(PEND, 0.01), [0.3, 0.0], PEND_LAW, T=0.2)
-    assert traj.method == "digital, python" and traj.ok
+    assert traj.method == "digital, step" and traj.ok
 
 
 @NEEDS_CC

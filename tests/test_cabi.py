@@ -77,7 +77,7 @@ def ex():
 
 def loop_values(ex, R=2, L=11):
     return dict(xc=np.tile(ex.x0, (R, 1)), x_out=np.full((R, L, 5), np.nan), u_out=np.full((R, L - 1, 2), np.nan),
-                steps=10, every=1, h=0.01, gain=np.ascontiguousarray(ex.controller.gain, dtype=float),
+                steps=10, every=1, h=0.01, gain=np.ascontiguousarray(ex.controller.K, dtype=float),
                 params=np.zeros(1), signs=np.ones((R, 1)), bounds=np.full(R, 1e6), stol=1e-10)
 
 
@@ -138,7 +138,7 @@ def test_too_few_parameter_values_are_refused():
     ex = fd.examples.pvtol()
     kernel = kernel_for(ex.scheme("lifted forward"), ex.linearization)
     values = dict(xc=np.array([ex.x0]), x_out=np.empty((1, 2, 8)), u_out=np.empty((1, 1, 2)), steps=1,
-                  every=1, h=0.01, gain=np.ascontiguousarray(ex.controller.gain, dtype=float),
+                  every=1, h=0.01, gain=np.ascontiguousarray(ex.controller.K, dtype=float),
                   params=np.zeros(1), signs=np.ones((1, kernel.nb - kernel.nd)), bounds=np.array([1e6]),
                   stol=1e-10)
     assert kernel.n_params == len(ex.extended.params) == 2
