@@ -252,7 +252,6 @@ class Program:
         self.coords, self.params = tuple(coords), tuple(params)
         self.nodes: list[tuple] = []
         self.memo: dict = {}
-        self._levels: list | None = None
         self.states = [self._add(("x", j)) for j in range(len(self.coords))]  # first: x_k comes first
         exprs = [self._rewrite(sp.sympify(e)) for e in exprs]
         reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("_w"))
@@ -322,90 +321,12 @@ class Program:
         raise Unsupported(f"{type(e).__name__} (the series carry sums, products, powers, exp, log, "
                           f"sin and cos)")
 
-    def levels(self) -> list["Level"]:
-        """The nodes other than states, constants and parameters grouped by level (a node's
-        level is one more than its arguments' highest), computed once."""
-        if self._levels is None:
-            depth = [0] * len(self.nodes)
-            groups: dict[int, list[int]] = {}
-            for idx, node in enumerate(self.nodes):
-                if node[0] in ("x", "c", "p"):
-                    continue
-                args = node[1] if node[0] == "add" else node[1:3] if node[0] == "mul" else node[1:2]
-                depth[idx] = 1 + max(depth[a] for a in args)
-                groups.setdefault(depth[idx], []).append(idx)
-            self._levels = [Level(self.nodes, groups[d]) for d in sorted(groups)]
-        return self._levels
-
     def _power(self, a: int, k: int) -> int:
         if k == 1:
             return a
         half = self._power(a, k // 2)
         sq = self._add(("mul", half, half))
         return self._add(("mul", sq, a)) if k % 2 else sq
-
-
-class Level:
-    """The nodes of one level of a :class:`Program`, as index arrays for batched evaluation.
-
-    Parameters
-    ----------
-    nodes : list of tuple
-        The program's nodes.
-    members : list of int
-        The nodes of this level.
-
-    Attributes
-    ----------
-    mul_out, mul_a, mul_b : numpy int arrays
-        The products and their two arguments.
-    add_out, add_args, add_starts : numpy int arrays
-        The sums, their arguments one after the other, and where each sum's arguments start.
-    other : list of int
-        The nodes evaluated one by one (powers, exp, log, sin, cos).
-
-    Examples
-    --------
-    >>> L = Level([("x", 0), ("x", 1), ("mul", 0, 1), ("add", (0, 1))], [2, 3])
-    >>> L.mul_out.tolist(), L.add_args.tolist(), L.add_starts.tolist(), L.other
-    ([2], [0, 1], [0], [])
-    """
-
-    def __init__(self, nodes, members):
-        muls = [i for i in members if nodes[i][0] == "mul"]
-        adds = [i for i in members if nodes[i][0] == "add"]
-        self.mul_out = np.array(muls, dtype=np.intp)
-        self.mul_a = np.array([nodes[i][1] for i in muls], dtype=np.intp)
-        self.mul_b = np.array([nodes[i][2] for i in muls], dtype=np.intp)
-        self.add_out = np.array(adds, dtype=np.intp)
-        self.add_args = np.array([a for i in adds for a in nodes[i][1]], dtype=np.intp)
-        self.add_starts = np.cumsum([0] + [len(nodes[i][1]) for i in adds[:-1]]).astype(np.intp)
-        self.other = [i for i in members if nodes[i][0] not in ("mul", "add")]
-
-
-#: Entries (nodes × orders × jet) of one batch of :func:`_batched_conv` (bounds its memory).
-BATCH_ENTRIES = 2**21
-
-
-def _batched_conv(all_series: np.ndarray, ia: np.ndarray, ib: np.ndarray, k: int, n: int) -> np.ndarray:
-    """Σ_(0 ≤ j ≤ k) a_j ⊛ b_(k−j) for the pairs of series (ia[q], ib[q]) of the modular backend,
-    reduced: the product of jets (value, gradient, Hessian) summed over j, for all pairs at
-    once. A constant's coefficients of positive order are zero, so it needs no case of its own;
-    residues are below 2²⁶, so the sums over j (at most 2(k + 1) ≤ 2¹¹ products) fit in int64."""
-    L = all_series.shape[2]
-    out = np.empty((len(ia), L), dtype=np.int64)
-    step = max(1, BATCH_ENTRIES // ((k + 1) * L))
-    for lo in range(0, len(ia), step):
-        sl = slice(lo, lo + step)
-        A = all_series[ia[sl], :k + 1]
-        Bj = all_series[ib[sl], k::-1]                  # b_(k−j) for j = 0 … k
-        av, bv = A[:, :, 0], Bj[:, :, 0]
-        flat = (np.einsum("pj,pjl->pl", av, Bj) % SMALL_PRIME + np.einsum("pj,pjl->pl", bv, A) % SMALL_PRIME)
-        flat[:, 0] = np.einsum("pj,pj->p", av, bv)
-        cross = np.einsum("pja,pjb->pab", A[:, :, 1:n + 1], Bj[:, :, 1:n + 1]) % SMALL_PRIME
-        flat[:, n + 1:] += (cross + cross.transpose(0, 2, 1)).reshape(len(A), n * n)
-        out[sl] = flat % SMALL_PRIME
-    return out
 
 
 # --- series of jets ----------------------------------------------------------------------------
@@ -416,9 +337,8 @@ class _Series:
 
     __slots__ = ("a", "v", "g", "H", "const", "inverse")
 
-    def __init__(self, B: Backend, K: int, n: int, const: bool = False, a=None):
-        # per order: value, gradient, Hessian (flat); ``a`` a view into the array of all series
-        self.a = B.zeros(K + 1, 1 + n + n * n) if a is None else a
+    def __init__(self, B: Backend, K: int, n: int, const: bool = False):
+        self.a = B.zeros(K + 1, 1 + n + n * n)  # per order: value, gradient, Hessian (flat)
         self.v, self.g, self.H = self.a[:, 0], self.a[:, 1:n + 1], self.a[:, n + 1:].reshape(K + 1, n, n)
         self.const = const
         self.inverse = None  # 1/v_0 as a jet, for the recurrences of powers and logarithms
@@ -467,11 +387,7 @@ class FlowSeries:
         self.m = len(g)
         self.prog = program if program is not None else self.program(f, g, coords, params)
         self.point, self.values = list(point), list(values)
-        # the modular backend keeps every series in one array and runs each level of the
-        # program (nodes whose arguments are all of lower levels) as a few batched operations
-        self.all = (np.zeros((len(self.prog.nodes), K + 1, 1 + self.n + self.n ** 2), dtype=np.int64)
-                    if backend.kind == "mod" else None)
-        self.series = [self._start(node, idx) for idx, node in enumerate(self.prog.nodes)]
+        self.series = [self._start(node) for node in self.prog.nodes]
         self.order = -1  # the highest order computed
         self.W = [[None] * (K + 1) for _ in range(self.m)]  # (value (n,), Jacobian (n, n))
 
@@ -481,15 +397,14 @@ class FlowSeries:
         between several points)."""
         return Program(list(f) + [e for c in g for e in c], coords, params)
 
-    def _start(self, node, idx: int) -> _Series:
+    def _start(self, node) -> _Series:
         B, K, n = self.B, self.K, self.n
         kind = node[0]
-        view = None if self.all is None else self.all[idx]
         if kind in ("c", "p"):
-            s = _Series(B, K, n, const=True, a=view)
+            s = _Series(B, K, n, const=True)
             s.v[0] = B.number(node[1]) if kind == "c" else self.values[node[1]]
             return s
-        return _Series(B, K, n, a=view)
+        return _Series(B, K, n)
 
     # -- one order --------------------------------------------------------------------------
     def advance(self) -> int:
@@ -497,11 +412,6 @@ class FlowSeries:
         k = self.order + 1
         if k > self.K:
             raise ValueError("the series are complete")  # pragma: no cover - callers stop at K
-        if self.all is not None:
-            self._advance_levels(k)
-            self.order = k
-            self._pullback(k)
-            return k
         B, n = self.B, self.n
         for idx, node in enumerate(self.prog.nodes):
             kind = node[0]
@@ -523,20 +433,6 @@ class FlowSeries:
         self.order = k
         self._pullback(k)
         return k
-
-    def _advance_levels(self, k: int) -> None:
-        """Order k of every series in the modular backend: the states, then level by level the
-        products (one batched convolution), the sums (one reduction) and the other nodes."""
-        for idx in self.prog.states:
-            self._state(self.series[idx], self.prog.nodes[idx][1], k)
-        for level in self.prog.levels():
-            if level.mul_out.size:
-                self.all[level.mul_out, k] = _batched_conv(self.all, level.mul_a, level.mul_b, k, self.n)
-            if level.add_out.size:
-                sums = np.add.reduceat(self.all[level.add_args, k], level.add_starts, axis=0)
-                self.all[level.add_out, k] = sums % SMALL_PRIME
-            for idx in level.other:
-                self._nonlinear(self.series[idx], self.prog.nodes[idx], k)
 
     def _state(self, s: _Series, j: int, k: int) -> None:
         B = self.B
