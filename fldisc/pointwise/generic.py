@@ -56,7 +56,8 @@ def generic_rank(mat, symbols, near: dict | None = None, what: str = "the matrix
     Parameters
     ----------
     mat : sympy Matrix
-        Entries in ``symbols`` only.
+        Entries in ``symbols``; any other free symbol (an undeclared constant) is sampled too, so
+        the rank is the generic one over all of them, as the symbolic path decides it.
     symbols : sequence of Symbols
     near : dict, optional
         {symbol: number}: floating-point samples are then taken within about 10 % of it.
@@ -85,8 +86,9 @@ def generic_rank(mat, symbols, near: dict | None = None, what: str = "the matrix
     mat = sp.Matrix(mat)
     if mat.rows == 0 or mat.cols == 0:
         return 0
-    symbols = list(symbols)
     entries = list(mat)
+    symbols = list(symbols)
+    symbols += sorted(set().union(*(e.free_symbols for e in entries)) - set(symbols), key=sp.default_sort_key)
     A = arithmetic_for(entries, symbols)
     prog = JetProgram(entries, [], symbols, A, order=0, name="entries")
     rng = random.Random(seed)
