@@ -39,7 +39,8 @@ venv: $(STAMP)
 
 # Reinstall only when the package metadata or the pins change. The install goes through uv
 # (from PyPI, pinned in constraints.txt, into the venv itself): the same pinned packages as pip
-# installs, in about a tenth of pip's time. Where uv cannot be installed, pip does it all.
+# installs (same `pip freeze`); `make venv` in a fresh clone, caches warm, took 31 s against pip's
+# 86 s on this machine under load. Where uv cannot be installed, pip does it all.
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
 	if $(VPY) -m pip install -q -c constraints.txt uv; then \
