@@ -13,6 +13,7 @@ slow EX computation is used when the check fails.
 from __future__ import annotations
 
 import sympy as sp
+from sympy.polys.matrices import DomainMatrix
 
 from .._sym import domain_points, rank_at, rref_rows as _rref_rows, solve_rational as _solve_rational
 
@@ -54,8 +55,6 @@ def _solve_fraction_free(A, B):
     the lcm of its denominators): no gcd until the one cancellation per entry at the end, which
     is much faster than sympy's fraction-field elimination. None when the entries are not
     rational functions."""
-    from sympy.polys.matrices import DomainMatrix
-
     M = sp.Matrix(A).row_join(sp.Matrix(B))
     rows = []
     for i in range(M.rows):

@@ -14,7 +14,7 @@ from ..budget import Budget
 from ..errors import UndecidedError
 from ..verdict import Verdict, Witness
 from ..pointwise.arith import ModPrime, OutsideDomain, Rationals, Reals, schwartz_zippel_bound
-from .pointwise import (CHAINS, Chain, PointwiseRun, Programs, _column_sizes, choose_arithmetic, generic_values,
+from .pointwise import (CHAINS, Chain, PointwiseRun, Programs, column_sizes, choose_arithmetic, generic_values,
                         newton_path, sympy_point)
 from .problem import Problem
 from .records import bracket_witness, grizzle_step
@@ -136,7 +136,7 @@ class OperatingPoint:
         _, J, _ = self.progs.Q1(list(self.points[j + 1]), self.g)
         Q1, Delta = A.array(J), self._delta(prev)
         W = Q1 @ Delta
-        cols = A.independent_columns(W, _column_sizes(A, Q1, Delta))
+        cols = A.independent_columns(W, column_sizes(A, Q1, Delta))
         _, G = self._psi(self.points[j][:n])
         return A.solve(G, W[:, cols]) if cols else A.zeros(n, 0)
 

@@ -187,7 +187,7 @@ class Chain:
             return out
         # push forward: W = DQ Δ and its canonical basis C with derivative
         W = Q1 @ Delta
-        ref = _column_sizes(A, Q1, Delta)
+        ref = column_sizes(A, Q1, Delta)
         R = A.independent_rows(W, ref)
         sel = A.independent_columns(W, ref)
         out.dim_next = len(R)
@@ -272,7 +272,7 @@ class Chain:
         return list(y), A.array(J), A.array(H)
 
 
-def _column_sizes(A: Arithmetic, Q1, Delta):
+def column_sizes(A: Arithmetic, Q1, Delta):
     """Reference sizes of the columns of DQ·Δ (‖DQ‖·‖Δ_c‖): a pushed column that cancels to
     rounding noise — a field of Δ in the kernel — counts as zero. None in exact arithmetic."""
     if not isinstance(A, Reals):

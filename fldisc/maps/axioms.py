@@ -58,7 +58,7 @@ def discretization_map_test(R: DiscretizationMap, n: int) -> Verdict:
     require_map(R, "discretization_map_test")
     n = as_count(n, "the dimension n", "discretization_map_test")
     try:
-        R._check_dim(n)
+        R.check_dim(n)
     except DimensionError as exc:
         return Verdict(False, str(exc), witness=Witness("discretization map", "dimension", dim=n))
     x, v = fresh_column("x", n), fresh_column("dx", n)

@@ -115,7 +115,24 @@ class DiscretizationMap(Frozen):
         self.dim = n
         self._freeze()
 
-    def _check_dim(self, n: int) -> None:
+    def check_dim(self, n: int) -> None:
+        """Nothing when the map can act on ℝ^n, else DimensionError.
+
+        Parameters
+        ----------
+        n : int
+            The dimension asked for.
+
+        Raises
+        ------
+        DimensionError
+            When the map is defined on another ℝ^dim.
+
+        Examples
+        --------
+        >>> import fldisc as fd
+        >>> fd.midpoint_map().check_dim(3)
+        """
         if self.dim is not None and self.dim != n:
             raise DimensionError(f"{self.name} is defined on ℝ^{self.dim}, not on ℝ^{n}")
 
@@ -166,7 +183,7 @@ class DiscretizationMap(Frozen):
         >>> R.images(sp.Matrix([y]), sp.Matrix([2 * w]))
         (Matrix([[y]]), Matrix([[2*w + y]]))
         """
-        self._check_dim(len(x))
+        self.check_dim(len(x))
         sub = dict(zip(self._x + self._v, list(x) + list(v)))
         return sp.Matrix(self.R1).subs(sub, simultaneous=True), sp.Matrix(self.R2).subs(sub, simultaneous=True)
 

@@ -119,7 +119,7 @@ class LiftedMap(DiscretizationMap):
         Matrix([[v1 - 2*v2*x2 + x1 - x2**2, v2 + x2]])
         """
         x, v = sp.Matrix(x), sp.Matrix(v)
-        self._check_dim(len(x))
+        self.check_dim(len(x))
         z = self.chart(x)
         return self.inner.images(z, self._on(x, self.linearization.jacobian) * v)
 

@@ -39,6 +39,7 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
+from .._frozen import memoized
 from ..errors import (CompilationError, CompilationWarning, ConvergenceError, DimensionError, DomainError,
                       InvalidInputError, NonFiniteError, SingularPointError)
 from ..numeric import compile_scalar
@@ -130,7 +131,7 @@ def plant_of(system: ControlAffineSystem) -> Plant:
         if isinstance(system, ExtendedSystem):
             return Plant(system, system.base, system.plant_input, None)
         return Plant(system, system, sp.ImmutableMatrix(system.u), None)
-    return system._memoized(("digital plant",), make)
+    return memoized(system, ("digital plant",), make)
 
 
 def plant_callables(p: Plant):
@@ -159,7 +160,7 @@ def plant_callables(p: Plant):
         u_fun = compile_scalar(p.u_expr, s.x, s.u, s.params)
         rate = None if p.rate is None else compile_scalar(p.rate, s.x, s.u, s.params)
         return u_fun, rate
-    return p.system._memoized(("digital python parts",), make)
+    return memoized(p.system, ("digital python parts",), make)
 
 
 def _flow_python(p: Plant, x, u, h, sub, pv) -> np.ndarray:
@@ -600,7 +601,7 @@ def digital_loop(dsys, x0, controller, h=None, T=None, *, substeps: int | None =
 
 def _shim(system: ControlAffineSystem) -> DiscreteSystem:
     """A stand-in scheme for a bare system: its Euler scheme, whose controller is every law at ξ_k."""
-    return system._memoized(("digital shim",),
+    return memoized(system, ("digital shim",),
                             lambda: euler_discretization(system, sp.Symbol("h_digital", positive=True)))
 
 

@@ -21,6 +21,7 @@ from importlib.resources import files
 import numpy as np
 import sympy as sp
 
+from .._frozen import memoized
 from .._sym import domain_points
 from ..errors import CompilationError, InvalidInputError
 from ..numeric.ccode import c_function, cached_source, generating, sparse_solve, static_pivot_order
@@ -81,7 +82,7 @@ def chart_kind(dsys) -> str | None:
         if dsys.F is not None:
             return "explicit"
         return "chart" if getattr(dsys, "image_form", None) is not None else None
-    return dsys._memoized(("chart kind",), kind)
+    return memoized(dsys, ("chart kind",), kind)
 
 
 def _pivot_order(lin) -> list[int]:
@@ -285,7 +286,7 @@ def remembered_build(owner, key, make):
             return make()
         except CompilationError as exc:
             return exc
-    built = owner._memoized((*key, cc), attempt)
+    built = memoized(owner, (*key, cc), attempt)
     if isinstance(built, CompilationError):
         raise type(built)(str(built))
     return built

@@ -36,6 +36,7 @@ import warnings
 
 import numpy as np
 
+from .._frozen import memoized
 from ..errors import (CompilationError, CompilationWarning, ConvergenceError, DimensionError, DomainError,
                       InvalidInputError, NotEvaluableError, SingularPointError, StabilityWarning)
 from ..schemes import DiscreteSystem, FLScheme
@@ -439,7 +440,7 @@ def _simulate(dsys, x0, controller, h, T, method, on_failure, bound_factor, para
         raise InvalidInputError(f"simulate: method {method!r} does not apply to {dsys.name} with "
                                 f"{controller!r}; available: {available}")
     if "linear" in available:  # the loop is z_{k+1} = (A_h + B_hK)z_k (+ B_hc_k)
-        unstable = dsys._memoized(("stability", ctx.h, law.K.tobytes()),
+        unstable = memoized(dsys, ("stability", ctx.h, law.K.tobytes()),
                                   lambda: stability_message(dsys, law.K, ctx.h))
         if unstable is not None:
             warnings.warn(f"simulate: {dsys.name}: {unstable}", StabilityWarning, stacklevel=3)
