@@ -99,9 +99,9 @@ for n in (10, 15):
         f"s = fd.examples.curved_chain({n}).scheme('euler', sp.Symbol('h', positive=True)); "
         "out, wall, cpu = timed(lambda: fd.grizzle_test(s)); res = bool(out)")
     CASES[f"grizzle curved_chain({n}) euler, untracked"] = (
-        "from fldisc.grizzle import arith\n"
+        "from fldisc.pointwise import arith\n"
         "P = arith.PRIME\n"
-        "arith.ModPrime.number = lambda self, q: (arith.ModP(q.numerator * arith._inverse(q.denominator)) "
+        "arith.ModPrime.number = lambda self, q: (arith.ModP(q.numerator * arith.inverse_mod(q.denominator)) "
         "if isinstance(q, arith.Fraction) else arith.ModP(int(q)))\n"
         "arith.ModPrime.random = lambda self, rng, positive=False: arith.ModP(rng.randrange(1, P))\n"
         "arith.ModPrime.check = lambda self, v: arith.ModP(v) if isinstance(v, int) else v\n"

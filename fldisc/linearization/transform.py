@@ -330,43 +330,6 @@ class Linearization(Frozen):
                 self._numeric_cache[values] = found
             return found
 
-    # Positional parameter values for simulation/loops.py, which has not moved to numeric().
-    def _bound(self, pv) -> LinearizationNumeric:
-        found = self._numeric_cache.get(pv)
-        return found if found is not None else self.numeric(dict(zip(self.system.params, pv)))
-
-    def _phi(self, x, pv) -> np.ndarray:
-        return self._compiled.phi(x, pv)[:, 0]
-
-    def _check_regular(self, x, pv) -> None:
-        self._bound(pv).check_regular(x)
-
-    def _inverse(self, z, guess, pv, tol=1e-13, maxiter=50, admissible=None) -> np.ndarray:
-        return self._bound(pv).inverse(z, guess, tol, maxiter, admissible)
-
-    def _inverse_along(self, z0, z1, start, pv, pieces: int = 8) -> np.ndarray:
-        return self._bound(pv).inverse_along(z0, z1, start, pieces)
-
-    @property
-    def _phi_batch(self):
-        return self._compiled.phi_batch
-
-    @property
-    def _factors_batch(self):
-        return self._compiled.factors
-
-    @property
-    def _gain_law(self):
-        return self._compiled.gain_law
-
-    @property
-    def _feedback_fun(self):
-        return self._compiled.feedback
-
-    @property
-    def _branch_funs(self):
-        return self._compiled.branches
-
     def phi_numeric(self, x, params=None) -> np.ndarray:
         """Φ(x) as a float array.
 

@@ -496,17 +496,6 @@ class DiscreteSystem(Frozen):
         """The :class:`SchemeNumeric` class of this kind of scheme."""
         return SchemeNumeric
 
-    # Positional (h, parameter values) for simulation/loops.py, which has not moved to numeric().
-    def _bound(self, hv, pv) -> "SchemeNumeric":
-        found = self._numeric_cache.get((pv, hv))
-        return found if found is not None else self.numeric(dict(zip(self.params, pv)), hv)
-
-    def _step(self, x, u, hv, pv) -> np.ndarray:
-        return self._bound(hv, pv).step(x, u)
-
-    def _solve(self, x, u, hv, pv, start=None, admissible=None) -> np.ndarray:
-        return self._bound(hv, pv).solve(x, u, start, admissible)
-
     def __repr__(self) -> str:
         kind = "explicit" if self.is_explicit else "implicit"
         return f"DiscreteSystem({self.name!r}, {kind}, n={self.n}, m={self.m})"
