@@ -164,6 +164,23 @@ def test_linear_systems_in_hidden_coordinates(case):
     assert [s.dim_next for s in v.steps if s.dim_next] == kalman[:len([s for s in v.steps if s.dim_next])]
 
 
+@pytest.mark.parametrize("bump", ["sin(x1)", "x1**2 - sin(x1)"])
+def test_a_kernel_field_free_of_u_has_a_zero_bracket_with_the_inputs(bump):
+    """x⁺ = T(A T⁻¹x + Bu) with T = (x1, x2 + bump(x1)) and a controllable (A, B): its kernel
+    field K1 = −(D_xF)⁻¹ D_uF does not depend on u, so [∂/∂u1, K1] = ∂K1/∂u1 = 0, which the
+    pointwise path computes as rounding noise of its terms and must count as zero."""
+    x1, x2, u1 = sp.symbols("x1 x2 u1", real=True)
+    A, B = sp.Matrix([[-1, -1], [-1, 1]]), sp.Matrix([-1, 1])
+    b = sp.sympify(bump, locals={"x1": x1})
+    T, Tinv = sp.Matrix([x1, x2 + b]), sp.Matrix([x1, x2 - b])
+    F = T.xreplace(dict(zip([x1, x2], A * Tinv + B * sp.Matrix([u1]))))
+    s = fd.ControlAffineSystem([x1, x2], [0, 0], B, [u1], name="hidden linear")
+    scheme = fd.DiscreteSystem(s, h, F=F, name="x⁺ = T(A T⁻¹x + Bu)")
+    fast, reference = fd.grizzle_test(scheme), fd.grizzle_test(scheme, method="symbolic")
+    assert fast, fast.reason
+    assert [s.dim_next for s in fast.steps] == [1, 2]
+    assert signature(fast) == signature(reference)
+
 @slow
 def test_both_paths_agree_on_the_augmented_ab2_scheme():
     """Chapter 10's claim: on Example 1's lifted AB2 scheme (10 states, a singular 10 × 10 block)

@@ -129,6 +129,8 @@ class Chain:
         n = pb.n
         self.V = self.A.zeros(n, 0)
         self.dV = self.A.zeros(n, 0, n)
+        #: in floating point, the size of the terms dV was formed from (see :meth:`_sizes`)
+        self.dV_size = self.A.number(0) if isinstance(self.A, Reals) else None
 
     def _sample(self, s, center):
         A = self.A
@@ -182,7 +184,10 @@ class Chain:
         basis = A.independent_columns(S, "columns")
         dims = (dims[0], len(basis), dims[2])
         out = PointStep(rank_DF=len(piv), dims=dims, basis=tuple(basis), point=self.point_dict())
-        out.failing = self._first_failing_bracket(S, dS, basis, m, d)
+        size = self._sizes(Q1, Q2, Ainv, K)
+        scale = (max(size["dK"], self.dV_size, A.norm(dS.ravel()))
+                 * max(A.norm(S[:, c]) for c in range(S.shape[1])) if size else None)
+        out.failing = self._first_failing_bracket(S, dS, basis, m, d, scale)
         if out.failing is not None:
             return out
         # push forward: W = DQ Δ and its canonical basis C with derivative
@@ -219,6 +224,9 @@ class Chain:
         V = Ginv @ C
         rhs = dC @ Dsig - (G2.transpose(2, 0, 1) @ V).transpose(1, 2, 0)
         dV = (Ginv @ rhs.transpose(2, 0, 1)).transpose(1, 2, 0)
+        if size:
+            size["V"], size["C"], size["M"] = A.norm(self.V.ravel()), A.norm(C.ravel()), A.norm(M.ravel())
+            self.dV_size = self._next_dV_size(size, Dsig, Ginv, G2)
         if isinstance(A, Reals) and (max(abs(e) for e in y) > self.MAX_COORD
                                      or max(abs(e) for e in dV.ravel()) > self.MAX_FIELD
                                      or max(abs(e) for e in V.ravel()) > self.MAX_FIELD):
@@ -228,19 +236,39 @@ class Chain:
         self.p = list(y) + [self._sample(s, c) for s, c in zip(pb.u, u_op)]
         return out
 
-    def _first_failing_bracket(self, S, dS, basis, m: int, d: int):
+    def _sizes(self, Q1, Q2, Ainv, K) -> dict | None:
+        """In floating point, the sizes (Frobenius norms) of the terms the derivatives of the
+        fields are formed from, or None in exact arithmetic. A derivative that vanishes
+        identically is computed as rounding noise of its terms, not as 0 — for a kernel field
+        that does not depend on u, ∂_u K = −A⁻¹ (∂_u DQ) K cancels to about 10⁻⁶⁰·‖A⁻¹‖‖D²Q‖‖K‖ —
+        so its own norm is no scale for deciding that a bracket formed from it is rounding
+        noise: the sizes of the terms are. ``"dK"`` bounds the terms of dK."""
+        A = self.A
+        if not isinstance(A, Reals):
+            return None
+        q1, q2 = A.norm(Q1.ravel()), A.norm(Q2.ravel())
+        return dict(Q1=q1, Q2=q2, dK=A.norm(Ainv.ravel()) * q2 * A.norm(K.ravel()))
+
+    def _next_dV_size(self, size: dict, Dsig, Ginv, G2):
+        """The size of the terms of dV at the next point: the bounds of :meth:`_sizes` carried
+        through ∂W_s = D²Q[·, Δ_s] + DQ ∂Δ_s, ∂C = (∂W_s − C ∂W_s[R, :]) (W_s[R, :])⁻¹ and
+        ∂V' = Dψ⁻¹ (∂C·Dσ − ∂(Dψ)·V') (submultiplicative norms, so each is an upper bound)."""
+        A = self.A
+        g = A.norm(Ginv.ravel())
+        dW = size["Q2"] * (size["V"] + A.ctx.sqrt(self.pb.m)) + size["Q1"] * self.dV_size
+        dC = dW * (1 + size["C"]) * size["M"]
+        return g * (dC * A.norm(Dsig.ravel()) + A.norm(G2.ravel()) * g * size["C"])
+
+    def _first_failing_bracket(self, S, dS, basis, m: int, d: int, scale=None):
         """The first pair of basis fields (in order) whose bracket leaves span S, or None. The
         columns of S are m unit vectors ∂_u (zero derivative), d fields (V; 0) with x-derivatives
         only, then the kernel fields; the products skip the structural zeros. The brackets of
-        all pairs are formed at once, and tested in order."""
+        all pairs are formed at once, and tested in order. ``scale`` (floating point) is the size
+        of a bracket's terms at this step, ‖terms of dS‖·max‖S_c‖: a bracket below ``tol`` times
+        it is rounding noise, a genuine one is far above it."""
         A = self.A
         n = S.shape[0] - m
         B = S[:, basis]
-        # the size of a bracket's terms at this step: a bracket below tol times it is rounding
-        # noise (structurally zero derivatives are computed as tiny numbers, and so are their
-        # products), a genuine one is far above it
-        scale = (A.norm(dS.ravel()) * max(A.norm(S[:, c]) for c in range(S.shape[1]))
-                 if isinstance(A, Reals) else None)
         pairs = [(basis[a], basis[b]) for a in range(len(basis)) for b in range(a + 1, len(basis))]
         if not pairs:
             return None
