@@ -10,8 +10,8 @@ any length) and :func:`exp_sqrt_chain`.
 :func:`make_example` makes an Example of your own system (outputs, parameter values, x0, h, T,
 poles or a gain), for the explorers of :mod:`fldisc.widgets`.
 
-Over the whole gallery (:mod:`.catalog`): :func:`gallery`, every Example by name; and
-:func:`flatness_table` (:mod:`.flatness_verdicts`), Grizzle's verdict beside the
+Over the whole gallery (``fldisc.examples.catalog``): :func:`gallery`, every Example by name; and
+:func:`flatness_table` (``fldisc.examples.flatness_verdicts``), Grizzle's verdict beside the
 forward-flatness verdict for every scheme of the book (:func:`book_schemes`).
 """
 

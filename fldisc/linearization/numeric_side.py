@@ -158,18 +158,18 @@ class LinearizationNumeric(Frozen):
     Parameters
     ----------
     lin : Linearization
-    values : ParameterValues
+    values : tuple of float
         The parameter values, checked.
-    compiled : CompiledLinearization
+    compiled : fldisc.linearization.numeric_side.CompiledLinearization
         The linearization's compiled functions.
 
     Attributes
     ----------
     linearization : Linearization
     system : ControlAffineSystem
-    values : ParameterValues
+    values : tuple of float
         The parameter values (a named tuple of floats in the order of ``system.params``).
-    compiled : CompiledLinearization
+    compiled : fldisc.linearization.numeric_side.CompiledLinearization
         The functions before binding.
     n, m : int
         Numbers of states and inputs.

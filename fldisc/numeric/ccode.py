@@ -1,6 +1,6 @@
 """Generated C for the hot loops: sympy expressions → C functions (with common-subexpression
 elimination), a sparse solver with a static pivot order, the context that turns a failure
-to generate into :class:`~fldisc.errors.CompilationError`, and :func:`cached_source`, which
+to generate into :class:`~fldisc.errors.CompilationError`, and ``cached_source``, which
 keeps generated source on disk under a hash of its sympy inputs (so a warm cache skips
 common-subexpression elimination and printing). The libraries are built and cached by
 :mod:`fldisc.numeric.toolchain` (its names are available here too).
@@ -45,7 +45,7 @@ class _Printer(C99CodePrinter):
 _PRINTER = _Printer()
 
 #: The version of the C generators: bumped whenever the text they print for the same inputs
-#: changes (it is part of every key of :func:`cached_source`).
+#: changes (it is part of every key of ``cached_source``).
 GENERATOR_VERSION = 1
 
 

@@ -512,7 +512,7 @@ class SchemeNumeric(Frozen):
     Parameters
     ----------
     scheme : DiscreteSystem
-    values : ParameterValues
+    values : tuple of float
         The parameter values, checked.
     h : float or None
         The step, checked (None: a symbolic step without a value).
@@ -521,7 +521,7 @@ class SchemeNumeric(Frozen):
     ----------
     scheme : DiscreteSystem
     system : ControlAffineSystem
-    values : ParameterValues
+    values : tuple of float
         The parameter values (a named tuple of floats in the order of ``system.params``).
     h : float or None
         The step.

@@ -337,7 +337,7 @@ class ExactSchemeNumeric(SchemeNumeric):
     Parameters
     ----------
     scheme : ExactScheme
-    values : ParameterValues
+    values : tuple of float
     h : float or None
 
     Attributes

@@ -718,7 +718,7 @@ class FLSchemeNumeric(SchemeNumeric):
     Parameters
     ----------
     scheme : FLScheme
-    values : ParameterValues
+    values : tuple of float
     h : float or None
 
     Attributes

@@ -425,7 +425,7 @@ class TwoStepNumeric(SchemeNumeric):
     Parameters
     ----------
     scheme : TwoStepScheme
-    values : ParameterValues
+    values : tuple of float
     h : float or None
         The step (None: a symbolic step; the explicit methods' feedback needs none).
 
