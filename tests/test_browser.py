@@ -375,7 +375,7 @@ def _small_figure_text(figures: list[dict], html_dir: Path, server: str, bound: 
         text = _smallest_text_px(fig["src"], html_dir, server)
         if text is None:
             out.append(f"{name} ({fig['alt']!r}) in '{fig['section']}' records no text size")
-        elif text * fig["shown"] / fig["natural"] < bound:
+        elif text * fig["shown"] / fig["natural"] < bound - 0.05:  # the PNG rounds to 0.01 of its px
             out.append(f"{name} ({fig['alt']!r}) in '{fig['section']}': "
                        f"{text * fig['shown'] / fig['natural']:.1f} px (PNG {fig['natural']} px shown at "
                        f"{fig['shown']:.0f} px)")
