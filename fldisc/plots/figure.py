@@ -332,7 +332,9 @@ class BookFigure(Figure):
     def _png(self) -> tuple[bytes, dict]:
         # bbox_inches="tight" crops to the drawn content and pads it by PAD inches on each side
         width = (self.get_size_inches()[0] + 2 * PAD) * DPI
-        for _ in range(2):  # a second time if the content reaches beyond the figure's size
+        # again while the content reaches beyond that width (a legend wider than the axes grows
+        # with its font); the width converges in a few rounds
+        for _ in range(4):
             raise_small_text(self, readable_font_size(width))
             data = self._save_png()
             # The width in the PNG's IHDR chunk (big-endian, bytes 16-20), in CSS px.

@@ -160,7 +160,9 @@ def small_multiples(runs: Sequence[Mapping], labels=None, control_labels=None, t
         axes[rows[0], col].set_title(("states", "controls", "global error")[col], fontsize=9)
         handles.append(axes[rows[0], col])
     if handles:  # one legend that names every line: the states, the controls and the error
-        ncol = sum(len(ax.get_legend_handles_labels()[1]) for ax in handles)
+        # one row holds eight entries at the size a phone needs; more go in rows of equal length
+        n = sum(len(ax.get_legend_handles_labels()[1]) for ax in handles)
+        ncol = -(-n // -(-n // 8))
         legend(fig, handles, loc="outside lower center", ncol=ncol, frameon=False, handlelength=1.6,
                columnspacing=0.9)
     if title:
