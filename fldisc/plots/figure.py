@@ -198,7 +198,10 @@ def legend(target, axes=None, **kwargs):
         Whose lines are named (default: ``target`` itself, or every Axes of a Figure); a label
         met twice is named once.
     **kwargs
-        Passed to ``legend`` (the font size defaults to :data:`MIN_FONT_SIZE`).
+        Passed to ``legend``. The font size defaults to :data:`MIN_FONT_SIZE` and is raised to
+        the size the figure shows its text at (:func:`readable_font_size` of its width); ``ncol``
+        is an upper bound: a legend that would be wider than the figure gets fewer columns, in rows of
+        equal length (with one column it may still be wider).
 
     Returns
     -------
@@ -212,6 +215,17 @@ def legend(target, axes=None, **kwargs):
     >>> _ = ax.plot([0, 1], [1, 2], label="a"); _ = ax.plot([0, 1], [1, 2], label="b")
     >>> [t.get_text() for t in legend(ax).get_texts()]
     ['a = b (coincide)']
+
+    A legend that would be wider than its figure gets fewer columns:
+
+    >>> fig = Figure(figsize=(3, 2), layout="constrained")
+    >>> ax = fig.subplots()
+    >>> for k in range(6):
+    ...     _ = ax.plot([0, 1], [k, k + 1], label=f"a rather long label {k}")
+    >>> leg = legend(fig, loc="outside lower center", ncol=6)
+    >>> fig.draw_without_rendering()
+    >>> bool(leg.get_window_extent().width <= fig.bbox.width)
+    True
     """
     if axes is None:
         axes = target.axes if isinstance(target, Figure) else [target]
@@ -224,8 +238,19 @@ def legend(target, axes=None, **kwargs):
     if not handles:
         return None
     handles, labels = merge_coincident(handles, labels)
-    kwargs.setdefault("fontsize", MIN_FONT_SIZE)
-    return target.legend(handles, labels, **kwargs)
+    fig = target if isinstance(target, Figure) else target.figure
+    shown = readable_font_size((fig.get_size_inches()[0] + 2 * PAD) * DPI)
+    kwargs["fontsize"] = max(kwargs.get("fontsize", MIN_FONT_SIZE), shown)
+    ncol = kwargs.pop("ncol", kwargs.pop("ncols", 1))
+    while True:
+        leg = target.legend(handles, labels, ncols=ncol, **kwargs)
+        if ncol == 1:
+            return leg
+        fig.draw_without_rendering()
+        if leg.get_window_extent().width <= fig.bbox.width:
+            return leg
+        leg.remove()
+        ncol = -(-len(labels) // -(-len(labels) // (ncol - 1)))  # ≤ ncol - 1, equal rows
 
 
 def smallest_font(fig: Figure) -> float:

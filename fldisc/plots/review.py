@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .figure import COLUMN_WIDTH, ERROR_COLOR, STATE_COLORS, BookFigure
+from .figure import COLUMN_WIDTH, ERROR_COLOR, STATE_COLORS, BookFigure, legend
 
 #: Markers of the target points, one per entry of ``targets``.
 TARGET_MARKERS = ("o", "s", "^", "D")
@@ -33,7 +33,8 @@ def plane_steps_plot(paths: Mapping, curve, targets: Mapping | None = None,
     start : tuple of two numbers, optional
         A common starting point, drawn as a cross.
     legend_loc : str
-        Where the legend goes: a matplotlib ``loc``, or "outside" (right of the axes).
+        Where the legend goes: a matplotlib ``loc`` inside the axes, or "outside" (below the
+        axes, in as many columns as fit the figure's width).
     title : str, optional
         A title above the axes.
 
@@ -55,7 +56,7 @@ def plane_steps_plot(paths: Mapping, curve, targets: Mapping | None = None,
     >>> len(fig.axes)
     1
     """
-    fig = BookFigure(figsize=(COLUMN_WIDTH, 0.62 * COLUMN_WIDTH))
+    fig = BookFigure(figsize=(COLUMN_WIDTH, 0.62 * COLUMN_WIDTH), layout="constrained")
     ax = fig.add_subplot()
     ax.plot(*curve, color="black", lw=1.6, label=curve_label)
     for j, (label, (a, b)) in enumerate(paths.items()):
@@ -74,13 +75,12 @@ def plane_steps_plot(paths: Mapping, curve, targets: Mapping | None = None,
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.grid(alpha=0.3)
-    if legend_loc == "outside":
-        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    else:
-        ax.legend(fontsize="small", loc=legend_loc)
     if title:
         ax.set_title(title)
-    fig.tight_layout()
+    if legend_loc == "outside":
+        legend(fig, [ax], loc="outside lower center", ncol=3)
+    else:
+        ax.legend(fontsize="small", loc=legend_loc)
     return fig
 
 
