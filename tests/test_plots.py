@@ -30,6 +30,7 @@ from PIL import Image  # noqa: E402
 
 from fldisc import plots  # noqa: E402
 from fldisc.plots import mathtext  # noqa: E402
+from fldisc.plots.review import plane_steps_plot  # noqa: E402
 from fldisc.simulation import closed_loop_eigenvalues  # noqa: E402
 
 #: The widest PNG that the rendered book shows at its natural size (its text column is 676 px
@@ -256,3 +257,48 @@ def test_a_shared_order_legend_names_each_curve_once_with_its_slope_in_every_pan
     assert [t.get_text() for t in shared.get_texts()] == ["a: slopes 2.00, 3.00", "b: slope 3.00"]
     colors = {ax.get_title(): {ln.get_label(): ln.get_color() for ln in ax.get_lines()} for ax in fig.axes}
     assert colors["A"]["a: slopes 2.00, 3.00"] == colors["B"]["a: slopes 2.00, 3.00"]
+
+
+def _on_phone(fig) -> float:
+    width, text = _shown(fig)
+    return text * min(1, plots.PHONE_COLUMN_PX / width)
+
+
+def test_a_legend_wider_than_its_axes_takes_more_rows_instead_of_widening_the_figure(runs):
+    hs = np.array([0.1, 0.05, 0.02, 0.01])
+    names = ["emulation", "poles, forward model", "poles, midpoint model", "lqr, forward model",
+             "lqr, midpoint model"]
+    ws = np.linspace(-12, 1, 2)
+    trajs, _ = runs
+    figures = {
+        "order": plots.order_plot({n: (hs, (k + 1) * hs) for k, n in enumerate(names)}, ref_slopes=(1,)),
+        "plane": plane_steps_plot({f"plant, h = {h:g}": (np.linspace(0.1, -1.3, 4), -h * np.arange(4))
+                                   for h in (0.5, 0.7, 1.0)}, (0.2 * ws - 1, ws),
+                                  targets={"model's target, origin's side": [(-1.3, -2)],
+                                           "model's step, far side": [(-1.3, -8)]},
+                                  curve_label=r"singular set $1 + x_3 - 0.2\,w = 0$", start=(0.1, 0),
+                                  legend_loc="outside"),
+        "small multiples": plots.small_multiples(
+            [dict(title="h = 1", message="The loop left the domain of Φ at t = 5 s. " * 6),
+             dict(title="h = 0.05", traj=trajs["lifted"])], labels=[f"the state x_{i}" for i in range(5)],
+            control_labels=["the first control", "the second control"]),
+    }
+    for name, fig in figures.items():
+        figure_px = (fig.get_size_inches()[0] + 2 * plots.figure.PAD) * plots.DPI
+        assert _png_width(fig) <= figure_px + 1, name
+        assert _on_phone(fig) >= plots.PHONE_TEXT_PX - 0.01, name
+        for leg in fig.legends:
+            assert leg.get_window_extent().width <= fig.bbox.width, name
+
+
+def test_a_runs_sentence_stays_inside_its_row_of_small_multiples(runs):
+    trajs, _ = runs
+    fig = plots.small_multiples([dict(title="h = 1", message="The loop left the domain of Φ. " * 10),
+                                 dict(title="h = 0.05", traj=trajs["lifted"])], title="a title")
+    fig.draw_without_rendering()
+    (note,) = [t for t in fig.axes[1].texts if "domain" in t.get_text()]
+    box = note.get_bbox_patch().get_window_extent()
+    below = fig.axes[3].get_tightbbox()    # the panels of the next row, their title included
+    assert box.y0 > below.y1
+    (title,) = [t for t in fig.texts if t.get_text() == "a title"]
+    assert box.y1 < title.get_window_extent().y0

@@ -20,6 +20,10 @@ from .figure import (COLUMN_WIDTH, DPI, ERROR_COLOR, MIN_FONT_SIZE, BookFigure, 
 # the explorer's panels and the discrete closed loop's spectrum.
 # ==============================================================================================
 
+#: Height in inches of a row of panels of :func:`small_multiples`.
+ROW_HEIGHT = 1.25
+
+
 def symbol_labels(names) -> list[str]:
     """``'$x_{1}$'``-style labels for sympy symbols or names."""
     out = []
@@ -126,15 +130,18 @@ def small_multiples(runs: Sequence[Mapping], labels=None, control_labels=None, t
     different colours, and one legend above the grid names every line: ``labels`` (states,
     default ξ_1…ξ_n), ``control_labels`` (default μ_1…μ_m) and ``error_label``."""
     nrow = max(1, len(runs))
-    heights = [0.45 if run.get("message") else 1.0 for run in runs] or [1.0]  # a sentence needs less room
-    fig = BookFigure(figsize=(COLUMN_WIDTH, 1.25 * sum(heights) + 1.0), layout="constrained")
+    notes = {i: _message_text(": ".join(filter(None, (run.get("title"), run["message"]))))
+             for i, run in enumerate(runs) if run.get("message")}
+    # a sentence takes the height of its lines, a row of panels ROW_HEIGHT inches
+    heights = [notes[i][1] / ROW_HEIGHT if i in notes else 1.0 for i in range(len(runs))] or [1.0]
+    fig = BookFigure(figsize=(COLUMN_WIDTH, ROW_HEIGHT * sum(heights) + 1.0), layout="constrained")
     axes = np.array(fig.subplots(nrow, 3, sharex=True, squeeze=False, gridspec_kw={"height_ratios": heights}))
     drawn = []
     for i, run in enumerate(runs):
         states_ax, controls_ax, error_ax = axes[i]
         states_ax.set_ylabel(run.get("title", ""), fontsize=9)
-        if run.get("message"):
-            _message_row(axes[i], ": ".join(filter(None, (run.get("title"), run["message"]))))
+        if i in notes:
+            _message_row(axes[i], notes[i][0])
             continue
         drawn.append(i)
         traj = run["traj"]
@@ -170,16 +177,21 @@ def small_multiples(runs: Sequence[Mapping], labels=None, control_labels=None, t
     return fig
 
 
+def _message_text(text: str) -> tuple[str, float]:
+    """A sentence wrapped to as many characters a line as a row of a figure COLUMN_WIDTH wide
+    holds at the size the figure will show it in (an average character is about half as wide
+    as the font size), and the height in inches its lines and box take."""
+    size = readable_font_size(COLUMN_WIDTH * DPI)
+    wrapped = textwrap.fill(text, int(0.9 * COLUMN_WIDTH * 72 / (0.55 * size)))
+    return wrapped, (wrapped.count("\n") + 1) * 1.3 * size / 72 + 0.25
+
+
 def _message_row(row_axes, text: str):
     """A run that could not be drawn: its three panels give way to one sentence across the row."""
     for ax in row_axes:
         ax.set_axis_off()
-    # as many characters a line as the row holds at the size the figure will show them in
-    # (an average character is about half as wide as the font size)
-    fig = row_axes[0].figure
-    size = readable_font_size(fig.get_size_inches()[0] * DPI)
-    chars = int(0.9 * fig.get_size_inches()[0] * 72 / (0.55 * size))
-    note = row_axes[1].text(0.5, 0.5, textwrap.fill(text, chars), ha="center", va="center", fontsize=size,
+    size = readable_font_size(row_axes[0].figure.get_size_inches()[0] * DPI)
+    note = row_axes[1].text(0.5, 0.5, text, ha="center", va="center", fontsize=size,
                             transform=row_axes[1].transAxes, color="0.15",
                             bbox=dict(boxstyle="round", facecolor="#fff4e5", edgecolor="#e0a040"))
     note.set_in_layout(False)  # the sentence spans the row; it must not widen the middle column
