@@ -119,7 +119,7 @@ def test_coinciding_curves_share_one_legend_entry(runs):
     t = runs[0]["lifted"].t
     e = np.linspace(1e-3, 1e-2, t.size)
     fig = plots.error_plot({"a": (t, e), "b": (t, e * (1 + 1e-6)), "c": (t, 2 * e)})
-    names = [x.get_text() for x in fig.axes[0].get_legend().get_texts()]
+    names = [x.get_text() for x in fig.legends[0].get_texts()]
     assert names == ["a = b (coincide)", "c"]
 
 
@@ -238,6 +238,7 @@ def test_no_legend_covers_a_title_a_tick_label_or_a_reference_label(paper, runs)
         "order": plots.order_plot(plant, ref_slopes=(1,)),
         "order, two panels": plots.order_plot({"order one": dict(first), "order two": dict(second)}),
         "order, a curve in both panels": plots.order_plot({"left": plant, "right": dict(second)}, ref_slopes=(1,)),
+        "error": plots.error_plot({f"{long}, {k}": (t, (k + 1) * np.exp(-t)) for k in range(6)}),
         "comparison": plots.comparison_plot({"continuous loop": (t, Y), "lifted forward": (t, Y), "euler": (t, Y)},
                                             {"lifted forward": (t, 1e-3 + t), "euler": (t, 1e-3 + t)},
                                             ["$q_1$", "$q_2$"]),
@@ -245,7 +246,8 @@ def test_no_legend_covers_a_title_a_tick_label_or_a_reference_label(paper, runs)
     covered = {name: _texts_under_legends(fig) for name, fig in figures.items()}
     assert not any(covered.values()), covered
     # the legend of an order plot, of one panel or of several, is below them: it covers no curve
-    inside = {name: _panels_under_legends(fig) for name, fig in figures.items() if name.startswith("order")}
+    inside = {name: _panels_under_legends(fig) for name, fig in figures.items()
+              if name.startswith(("order", "error"))}
     assert not any(inside.values()), inside
 
 

@@ -107,12 +107,13 @@ def error_plot(errors: Mapping, title: str | None = None,
                ylabel: str = r"$\|\xi(t_k) - \xi_k\|_2$", styles: Mapping | None = None) -> BookFigure:
     """The global error against t_k on a log scale, one line per entry of ``errors`` (a mapping
     label → (t, e), e.g. from :func:`fldisc.simulation.global_error`; paper: ``fig:error_ex1``).
-    ``styles`` maps a label to keyword arguments of its line (colour, line style)."""
+    ``styles`` maps a label to keyword arguments of its line (colour, line style). The legend is
+    below the axes, in as many columns as fit: it covers no curve, however many there are."""
     fig = BookFigure(figsize=(COLUMN_WIDTH, 3.2), layout="constrained")
     ax = fig.subplots()
     _draw_errors(ax, errors, styles=styles)
     ax.set_ylabel(ylabel)
-    legend(ax)
+    legend(fig, loc="outside lower center", ncol=2)
     if title:
         ax.set_title(title, fontsize=10)
     return fig
