@@ -45,10 +45,8 @@ def sign_regions_plot(expr, xrange, yrange, fixed=None, points=None, title: str 
     ax.set(xlabel=f"${sp.latex(xs)}$", ylabel=f"${sp.latex(ys)}$", title=title)
     keys = [Patch(facecolor=POSITIVE_COLOR, label="> 0"), Patch(facecolor=NEGATIVE_COLOR, hatch="//", label="< 0"),
             Line2D([], [], color="k", label="= 0")]
-    handles, labels = ax.get_legend_handles_labels()
     # Below the axes: a legend beside them would reach over a title wider than the axes.
-    fig.legend(keys + handles, [k.get_label() for k in keys] + labels, loc="outside lower center",
-               ncol=3, fontsize=MIN_FONT_SIZE + 1)
+    legend(fig, handles=keys, loc="outside lower center", ncol=3, fontsize=MIN_FONT_SIZE + 1)
     return fig
 
 

@@ -186,7 +186,7 @@ def merge_coincident(handles, labels):
     return out_h, out_l
 
 
-def legend(target, axes=None, **kwargs):
+def legend(target, axes=None, handles=None, **kwargs):
     """A legend of the labelled lines of ``axes`` on ``target`` (an Axes or the Figure), with
     coinciding curves under one entry (:func:`merge_coincident`).
 
@@ -197,11 +197,14 @@ def legend(target, axes=None, **kwargs):
     axes : sequence of Axes, optional
         Whose lines are named (default: ``target`` itself, or every Axes of a Figure); a label
         met twice is named once.
+    handles : sequence of Artist, optional
+        Entries named by their own labels, before those of ``axes`` (e.g. patches that explain
+        the shades of a figure; pass ``axes=[]`` for these alone).
     **kwargs
         Passed to ``legend``. The font size defaults to :data:`MIN_FONT_SIZE` and is raised to
         the size the figure shows its text at (:func:`readable_font_size` of its width); ``ncol``
-        is an upper bound: a legend that would be wider than the figure gets fewer columns, in rows of
-        equal length (with one column it may still be wider).
+        is an upper bound: a legend that would be wider than the figure gets fewer columns, in
+        rows of equal length (with one column it may still be wider).
 
     Returns
     -------
@@ -229,7 +232,8 @@ def legend(target, axes=None, **kwargs):
     """
     if axes is None:
         axes = target.axes if isinstance(target, Figure) else [target]
-    handles, labels = [], []
+    handles = list(handles or ())
+    labels = [h.get_label() for h in handles]
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             if lab not in labels:

@@ -122,7 +122,7 @@ def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) 
     axes[0, 0].xaxis.set_major_locator(MaxNLocator(2, prune="upper" if ncol > 1 else None))
     axes[0, 0].yaxis.set_major_locator(MaxNLocator(2))
     handles = [Patch(facecolor=c, edgecolor="0.5", label=lab) for c, lab in zip(OUTCOME_COLORS, OUTCOMES)]
-    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=MIN_FONT_SIZE + 0.5, frameon=False)
+    legend(fig, [], handles, loc="outside lower center", ncol=2, fontsize=MIN_FONT_SIZE + 0.5, frameon=False)
     return fig
 
 
