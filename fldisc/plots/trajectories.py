@@ -113,7 +113,10 @@ def error_plot(errors: Mapping, title: str | None = None,
     ax = fig.subplots()
     _draw_errors(ax, errors, styles=styles)
     ax.set_ylabel(ylabel)
-    legend(fig, loc="outside lower center", ncol=2)
+    below = legend(fig, loc="outside lower center", ncol=2)
+    if below is not None:  # the figure grows by the legend's height: the axes keep theirs
+        fig.draw_without_rendering()
+        fig.set_size_inches(COLUMN_WIDTH, 3.2 + below.get_window_extent().height / fig.dpi)
     if title:
         ax.set_title(title, fontsize=10)
     return fig
