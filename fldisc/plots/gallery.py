@@ -25,8 +25,9 @@ def _run_style(j: int, color=None) -> dict:
     return style
 
 
-def _error_panel(ax, errors: Mapping, ylabel: str, offset: int = 1):
-    """Errors on a log scale, one line per entry, in the run styles from ``offset`` on."""
+def _error_panel(ax, errors: Mapping, ylabel: str, offset: int = 1, named: bool = True):
+    """Errors on a log scale, one line per entry, in the run styles from ``offset`` on; with
+    ``named``, a legend inside the panel names them."""
     for j, (label, (t, e)) in enumerate(errors.items()):
         t, e = np.asarray(t, float), np.asarray(e, float)
         keep = e > 0
@@ -34,7 +35,8 @@ def _error_panel(ax, errors: Mapping, ylabel: str, offset: int = 1):
     ax.set_xlabel("$t$ [s]")
     ax.set_ylabel(ylabel)
     ax.grid(True, which="major", alpha=0.3)
-    legend(ax)
+    if named:
+        legend(ax)
 
 
 def path_plot(paths: Mapping, reference=None, errors: Mapping | None = None, labels=("$x$", "$y$"),
@@ -84,8 +86,8 @@ def comparison_plot(outputs: Mapping, errors: Mapping, output_labels, ylabel: st
 
     ``outputs`` maps a run's label to (t, Y) with Y of shape (len(t), p) (the first run is usually
     the reference, drawn thin and black); ``output_labels`` names the p components; ``errors``
-    maps a label to (t, e), drawn in the styles of the runs after the first. The outputs' legend
-    is below the panels.
+    maps a label to (t, e), drawn in the styles of the runs after the first. One legend below the
+    panels names the outputs and the errors.
 
     Examples
     --------
@@ -111,9 +113,12 @@ def comparison_plot(outputs: Mapping, errors: Mapping, output_labels, ylabel: st
     left.set_xlabel("$t$ [s]")
     left.set_ylabel(ylabel)
     left.grid(True, alpha=0.3)
-    # Below the panels: its entries are wider than the panel, and inside it would cover tick labels.
-    legend(fig, [left], loc="outside lower center", ncol=2)
-    _error_panel(right, errors, error_label)
+    _error_panel(right, errors, error_label, named=False)
+    # Below the panels, for the outputs and the errors: inside, at the size a phone needs, it
+    # would cover the curves and the tick labels. The figure grows by its height.
+    below = legend(fig, [left, right], loc="outside lower center", ncol=2)
+    fig.draw_without_rendering()
+    fig.set_size_inches(COLUMN_WIDTH, 2.4 + below.get_window_extent().height / fig.dpi)
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
