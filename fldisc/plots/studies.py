@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -63,6 +64,10 @@ def work_precision_plot(studies: Sequence, title: str | None = None) -> BookFigu
 OUTCOME_COLORS = ("#56B4E9", "#F0E442", "#D55E00", "#d9d9d9")
 
 
+#: The most characters a line of a row's label of :func:`basin_plot` holds.
+ROW_LABEL_CHARS = 10
+
+
 def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) -> BookFigure:
     """Slices of basins of attraction as images, one row per controller and one column per step.
 
@@ -116,7 +121,10 @@ def basin_plot(rows: Mapping, lin=None, labels=(r"$x_3$", r"$w$"), params=None) 
                 ax.set_title(f"$h = {b.h:g}$", fontsize=9)
             if i == nrow - 1:
                 ax.set_xlabel(labels[0], fontsize=MIN_FONT_SIZE + 1)
-        axes[i, 0].set_ylabel(f"{title}\n{labels[1]}", fontsize=MIN_FONT_SIZE + 0.5)
+        # lines of at most ROW_LABEL_CHARS characters: a longer one, at the size a phone needs,
+        # reaches past its row into the next row's label
+        short = "\n".join(textwrap.fill(line, ROW_LABEL_CHARS) for line in title.split("\n"))
+        axes[i, 0].set_ylabel(f"{short}\n{labels[1]}", fontsize=MIN_FONT_SIZE + 0.5)
     # three tick labels at most, the last left out where panels stand side by side, so that the
     # labels of neighbouring panels never touch
     axes[0, 0].xaxis.set_major_locator(MaxNLocator(2, prune="upper" if ncol > 1 else None))
