@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from html import escape
@@ -29,7 +30,8 @@ from scipy.integrate import solve_ivp
 
 from .. import plots
 from ..examples import Example, paper_example
-from ..errors import DivergenceError, DomainError, FldiscError, InvalidInputError, SingularPointError
+from ..errors import (DivergenceError, DomainError, FldiscError, InvalidInputError, SingularPointError,
+                      StabilityWarning)
 from ..simulation import LinearLaw, largest_stable_step, simulate
 from . import messages
 from .controls import MAX_STEPS, SCHEME_KINDS, SCHEMES, controls_for, forward_bound, gain_matrix, step_symbol
@@ -382,7 +384,9 @@ class Explorer:
         K = self.gain(v)
         law = LinearLaw(K, self.example.linearization, self.params)
         try:
-            with np.errstate(all="ignore"):
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                # the view's own message says when h is past the stable step
+                warnings.simplefilter("ignore", StabilityWarning)
                 traj = simulate(self.schemes[scheme], x0, law, h, self.T, bound_factor=WIDGET_BOUND)
         except SingularPointError:
             return View(v, h, message=messages.singular_message(self.example, x0, self.pv))

@@ -30,12 +30,13 @@ import heapq
 import html
 import json
 import math
+import warnings
 from functools import cache, cached_property
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InvalidInputError
+from ..errors import InvalidInputError, StabilityWarning
 from ..examples import paper_example
 from ..plots import CONTROL_COLORS, ERROR_COLOR, STATE_COLORS
 from ..simulation import LinearLaw, simulate
@@ -282,7 +283,8 @@ class StaticExplorer:
             return
         X0 = np.array([list(self.x0s.values())[i] for i in rows])
         law = LinearLaw(self.K, ex.linearization, E.params)
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", StabilityWarning)  # each run's message says it
             traj = simulate(E.schemes[scheme], X0, law, h, self.T, bound_factor=WIDGET_BOUND, on_failure="return")
         failed = {f.row: f for f in traj.failures}
         for r, i in enumerate(rows):
