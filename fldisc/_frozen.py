@@ -32,11 +32,18 @@ class Memo:
     (42, 42, 1)
     >>> len(memo), memo.clear(), len(memo)
     (1, None, 0)
+
+    With ``maxsize``, the oldest keys are forgotten beyond that many:
+
+    >>> small = Memo(maxsize=2)
+    >>> [small.get(k, lambda: k * k) for k in (1, 2, 3)], len(small)
+    ([1, 4, 9], 2)
     """
 
-    __slots__ = ("_values", "_key_locks", "_lock", "__weakref__")
+    __slots__ = ("_values", "_key_locks", "_lock", "_maxsize", "__weakref__")
 
-    def __init__(self):
+    def __init__(self, maxsize: int | None = None):
+        self._maxsize = maxsize
         self._values: dict = {}
         self._key_locks: dict = {}
         self._lock = threading.Lock()
@@ -64,10 +71,22 @@ class Memo:
             key_lock = self._key_locks.setdefault(key, threading.RLock())
         with key_lock:
             if key not in self._values:
-                self._values[key] = compute()
+                value = self._values[key] = compute()
                 with _FILLED_LOCK:
                     _FILLED.add(self)
+                self._evict()
+                return value
             return self._values[key]
+
+    def _evict(self) -> None:
+        """Forget the oldest keys beyond ``maxsize``."""
+        if self._maxsize is None:
+            return
+        with self._lock:
+            while len(self._values) > self._maxsize:
+                oldest = next(iter(self._values))
+                del self._values[oldest]
+                self._key_locks.pop(oldest, None)
 
     def clear(self) -> None:
         """Forget every value."""

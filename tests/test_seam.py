@@ -223,3 +223,14 @@ def test_exact_scheme_feedback():
     Ad, Bd = scheme.linear_matrices()
     z1 = num.lin.phi(num.step(x, num.feedback(x, v)))
     np.testing.assert_allclose(z1, Ad @ num.lin.phi(x) + Bd @ v, rtol=0, atol=1e-9)
+
+
+def test_the_seams_are_bounded_and_forgotten_by_clear_caches():
+    car = fd.examples.kinematic_car()
+    lin, scheme = car.linearization, car.scheme("euler")
+    first, step = lin.numeric({"L": 2.5}), scheme.numeric({"L": 2.5})
+    assert lin.numeric({"L": 2.5}) is first and scheme.numeric({"L": 2.5}) is step
+    fd.clear_caches()
+    assert lin.numeric({"L": 2.5}) is not first and scheme.numeric({"L": 2.5}) is not step
+    kept = [lin.numeric({"L": 1.0 + k}) for k in range(40)]
+    assert lin.numeric({"L": 40.0}) is kept[-1] and lin.numeric({"L": 1.0}) is not kept[0]

@@ -4,7 +4,6 @@ regularity check, pole placement in z)."""
 
 from __future__ import annotations
 
-import threading
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -13,7 +12,7 @@ import sympy as sp
 
 from .. import _singular
 from .._branches import branch_through
-from .._frozen import Frozen
+from .._frozen import Frozen, Memo
 from .._params import ParameterValues, param_point
 from .._sym import as_count, as_point, fresh_symbols, residual_is_zero
 from ..budget import Budget
@@ -108,8 +107,7 @@ class Linearization(Frozen):
         taken = system.symbol_names
         self.v = fresh_symbols("v", system.m, taken, real=True)
         self.z = fresh_symbols("z", system.n, taken | {s.name for s in self.v}, real=True)
-        self._numeric_cache = {}
-        self._numeric_lock = threading.Lock()
+        self._numeric_memo = Memo(maxsize=NUMERIC_CACHE_SIZE)
         self._freeze()
 
     @cached_property
@@ -321,14 +319,7 @@ class Linearization(Frozen):
         [-1.0, 1.0, 0.0, 1.0, 0.0, 0.0]
         """
         values = ParameterValues(self.system.params, self.system.param_values(params))
-        with self._numeric_lock:
-            found = self._numeric_cache.get(values)
-            if found is None:
-                if len(self._numeric_cache) >= NUMERIC_CACHE_SIZE:
-                    self._numeric_cache.pop(next(iter(self._numeric_cache)))
-                found = LinearizationNumeric(self, values, self._compiled)
-                self._numeric_cache[values] = found
-            return found
+        return self._numeric_memo.get(values, lambda: LinearizationNumeric(self, values, self._compiled))
 
     def phi_numeric(self, x, params=None) -> np.ndarray:
         """Φ(x) as a float array.

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import math
 import numbers
-import threading
 from functools import cached_property
 
 import numpy as np
 import sympy as sp
 
-from .._frozen import Frozen
+from .._frozen import Frozen, Memo
 from .._params import ParameterValues
 from .._sym import fresh_symbol
 from ..errors import (DimensionError, DomainError, InvalidInputError, NonFiniteError, StepSizeError,
@@ -251,8 +250,7 @@ class DiscreteSystem(Frozen):
             guess = sp.Matrix.vstack(euler, *([sp.Matrix(self.x)] if self.aux else []))
         self.guess = sp.ImmutableMatrix(guess)
         self.tol, self.maxiter = tol, maxiter
-        self._numeric_cache = {}
-        self._numeric_lock = threading.Lock()
+        self._numeric_memo = Memo(maxsize=NUMERIC_CACHE_SIZE)
         self._init_more()
         self._freeze()
 
@@ -482,14 +480,7 @@ class DiscreteSystem(Frozen):
         """
         values = ParameterValues(self.params, self.system.param_values(params, self.name))
         hv = self.h_value if h is None else step_value(h, self.name)
-        key = (values, hv)
-        with self._numeric_lock:
-            found = self._numeric_cache.get(key)
-            if found is None:
-                if len(self._numeric_cache) >= NUMERIC_CACHE_SIZE:
-                    self._numeric_cache.pop(next(iter(self._numeric_cache)))
-                found = self._numeric_cache[key] = self.numeric_type(self, values, hv)
-            return found
+        return self._numeric_memo.get((values, hv), lambda: self.numeric_type(self, values, hv))
 
     @property
     def numeric_type(self) -> type:
